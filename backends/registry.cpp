@@ -66,8 +66,9 @@ std::vector<ParamSpec> backendParamSpecs() {
        "CUDA: let nvcc fuse multiply-adds (faster, no longer bit-identical to cpp)"},
       {"cuda.icp", ParamType::choice, "graph", 0, 0,
        "CUDA: where the ICP runs: host (solve on the host each iteration), device (solve on the GPU), "
-       "graph (device, replayed as a CUDA graph), fused, fused_graph (track+reduce+solve in one kernel)",
-       {"host", "device", "graph", "fused", "fused_graph"}},
+       "graph (device, replayed as a CUDA graph), fused, fused_graph (track+reduce+solve in one kernel), "
+       "persistent (the frame's whole ICP in one kernel)",
+       {"host", "device", "graph", "fused", "fused_graph", "persistent"}},
       {"openmp.schedule", ParamType::choice, "static", 0, 0, "OpenMP loop schedule", {"static", "dynamic", "guided"}},
       // 4 rows a chunk: the image's rows cost unevenly (more surface in one half); static,4 beat
       // plain static in 4 of 5 back-to-back pairs on fr1_rpy (docs/PERFORMANCE.md).

@@ -229,9 +229,10 @@ TEST(CudaKernels, ReductionIsTheSameEveryRunAndMatchesCppOnLargeImages) {
     const DeviceImage<TrackData> cppMagnitudes = uploaded(*cpp, absoluteRows(rows), size);
     EXPECT_TRUE(sameReduction(cpp->reduce(cppRows, size), a, "cuda", cpp->reduce(cppMagnitudes, size)));
     // A part of the image: the rows inside (x < 5, y < 3) only.
-    if (size.x > 5 && size.y > 3)
+    if (size.x > 5 && size.y > 3) {
       EXPECT_TRUE(sameReduction(cpp->reduce(cppRows, {5, 3}), k->reduce(image, {5, 3}), "cuda (5x3 part)",
                                 cpp->reduce(cppMagnitudes, {5, 3})));
+    }
   }
 }
 
@@ -483,26 +484,33 @@ TEST(CudaIcp, DeviceLoopFindsThePoseTheHostLoopFinds) {
   std::printf("[ ICP      ] host loop: %d iterations, moved %.4f m, inliers %.0f\n", host.iterations, moved,
               host.reduction[28]);
   EXPECT_GT(host.reduction[28], 0.3f * problem.size.x * problem.size.y) << "a trackable frame";
-  for (const bool fuse : {false, true})
-    for (const bool graph : {false, true}) {
-      SCOPED_TRACE(fmt::format("{}, {}", fuse ? "fused track+reduce+solve" : "track; reduce+solve",
-                               graph ? "graph" : "stream"));
-      cuda::DeviceIcp icp = problem.deviceIcp({fuse, graph});
-      for (int run = 0; run < 2; ++run) {  // a graph's second launch replays the first's capture
-        const cuda::IcpResult device = icp.run(kfusion::rowMajor(problem.initialPose), problem.projectReference());
-        EXPECT_LT(largestDifference(device.pose, hostPose), 1e-5) << "run " << run;
-        EXPECT_NEAR(device.iterations, host.iterations, 1) << "run " << run;
-        EXPECT_EQ(device.choleskySolves + device.pseudoInverseSolves, device.iterations);
-        EXPECT_NEAR(device.reduction[28], host.reduction[28], 0.001f * host.reduction[28] + 2) << "inliers";
-        EXPECT_NEAR(device.reduction[0], host.reduction[0], 1e-3 * host.reduction[0] + 1e-9) << "sum of e^2";
-      }
-      // The rows of the finest level's last iteration stay for renderTrack.
-      const std::vector<TrackData> rows = problem.track[0].download();
-      size_t differentResults = 0;
-      for (size_t p = 0; p < rows.size(); ++p)
-        differentResults += rows[p].result != hostRows[p].result ? 1 : 0;
-      EXPECT_LE(differentResults, rows.size() / 1000);
+  const std::pair<cuda::IcpOptions, const char*> modes[] = {
+      {{cuda::IcpLaunch::trackThenReduce, false}, "track; reduce+solve, stream"},
+      {{cuda::IcpLaunch::trackThenReduce, true}, "track; reduce+solve, graph"},
+      {{cuda::IcpLaunch::fused, false}, "fused track+reduce+solve, stream"},
+      {{cuda::IcpLaunch::fused, true}, "fused track+reduce+solve, graph"},
+      {{cuda::IcpLaunch::persistent, false}, "persistent"}};
+  for (const auto& [options, name] : modes) {
+    SCOPED_TRACE(name);
+    cuda::DeviceIcp icp = problem.deviceIcp(options);
+    std::array<double, 16> firstPose{};
+    for (int run = 0; run < 2; ++run) {  // a graph's second launch replays the first's capture
+      const cuda::IcpResult device = icp.run(kfusion::rowMajor(problem.initialPose), problem.projectReference());
+      if (run == 0) firstPose = device.pose;
+      EXPECT_EQ(device.pose, firstPose) << "every run adds in the same order";
+      EXPECT_LT(largestDifference(device.pose, hostPose), 1e-5) << "run " << run;
+      EXPECT_NEAR(device.iterations, host.iterations, 1) << "run " << run;
+      EXPECT_EQ(device.choleskySolves + device.pseudoInverseSolves, device.iterations);
+      EXPECT_NEAR(device.reduction[28], host.reduction[28], 0.001f * host.reduction[28] + 2) << "inliers";
+      EXPECT_NEAR(device.reduction[0], host.reduction[0], 1e-3 * host.reduction[0] + 1e-9) << "sum of e^2";
     }
+    // The rows of the finest level's last iteration stay for renderTrack.
+    const std::vector<TrackData> rows = problem.track[0].download();
+    size_t differentResults = 0;
+    for (size_t p = 0; p < rows.size(); ++p)
+      differentResults += rows[p].result != hostRows[p].result ? 1 : 0;
+    EXPECT_LE(differentResults, rows.size() / 1000);
+  }
 }
 
 // ---- KinectFusion end to end ---------------------------------------------------------------------------
@@ -556,7 +564,8 @@ TEST(CudaPipeline, ShortRunMatchesCppInEveryIcpAndTimingMode) {
 }
 
 // Every ICP mode times its kernels into the pipeline's timer: a frame's 19 iterations (10, 5, 4),
-// launched whether or not a level converged, and the state's trips to and from the device.
+// launched whether or not a level converged (persistent: one launch for them all), and the state's
+// trips to and from the device.
 TEST(CudaPipeline, DeviceIcpTimesEveryLaunch) {
   SKIP_WITHOUT_CUDA_DEVICE();
   ParamSet params = allParams();
@@ -576,9 +585,10 @@ TEST(CudaPipeline, DeviceIcpTimesEveryLaunch) {
         const kfusion::FrameStatus status = pipeline.processFrame(frame.depthMm.data());
         timer->collect(ms, calls);
         if (f == 0) continue;  // the first frame is not tracked
-        const bool fused = mode == size_t(cuda::IcpMode::fused) || mode == size_t(cuda::IcpMode::fusedGraph);
-        EXPECT_EQ(calls[kfusion::kTrack], 19);
-        EXPECT_EQ(calls[kfusion::kReduce], fused ? 0 : 19);
+        const auto icp = cuda::IcpMode(mode);
+        const bool oneKernel = icp == cuda::IcpMode::fused || icp == cuda::IcpMode::fusedGraph;
+        EXPECT_EQ(calls[kfusion::kTrack], icp == cuda::IcpMode::persistent ? 1 : 19);
+        EXPECT_EQ(calls[kfusion::kReduce], oneKernel || icp == cuda::IcpMode::persistent ? 0 : 19);
         EXPECT_EQ(calls[kfusion::kSolve], 2);
         EXPECT_GT(ms[kfusion::kTrack], 0.0);
         EXPECT_GE(status.icpIterations, 3);

@@ -32,7 +32,8 @@ struct DeviceIcp::Impl {
   std::vector<int> iterations;
   float icpThreshold;
   IcpOptions options;
-  DeviceMemory state;
+  IcpFrameArgs frame{};  // the persistent launch's arguments
+  DeviceMemory state, framePartials;
   PinnedMemory input, output;  // the state as sent at the start of a frame and as read at its end
   // Events between the launches: interval i (marks[i] to marks[i + 1]) times intervalKernel[i].
   std::vector<rt::Event> marks;
@@ -63,21 +64,25 @@ struct DeviceIcp::Impl {
     auto* device = state.as<IcpDeviceState>();
     timed(kfusion::kSolve, [&] { rt::copyToDevice(device, input.get(), sizeof(IcpDeviceState), s, "device ICP"); });
     const KernelTable& t = kernels.table();
-    for (int l = int(levels.size()) - 1; l >= 0; --l)
-      for (int i = 0; i < iterations[l]; ++i) {
-        if (options.fuseTrackAndReduce) {
-          timed(kfusion::kTrack, [&] {
-            rt::checkLaunch(t.icpTrackReduceSolve(s, levels[l], device, kernels.scratch()),
-                            "track+reduce+solve (device ICP)");
+    if (options.launch == IcpLaunch::persistent) {
+      timed(kfusion::kTrack, [&] { rt::checkLaunch(t.icpFrame(s, frame, device), "the frame's ICP (persistent)"); });
+    } else {
+      for (int l = int(levels.size()) - 1; l >= 0; --l)
+        for (int i = 0; i < iterations[l]; ++i) {
+          if (options.launch == IcpLaunch::fused) {
+            timed(kfusion::kTrack, [&] {
+              rt::checkLaunch(t.icpTrackReduceSolve(s, levels[l], device, kernels.scratch()),
+                              "track+reduce+solve (device ICP)");
+            });
+            continue;
+          }
+          timed(kfusion::kTrack, [&] { rt::checkLaunch(t.icpTrack(s, levels[l], device), "track (device ICP)"); });
+          const ImageView<const kfusion::TrackData> rows{levels[l].out.data, levels[l].out.size};
+          timed(kfusion::kReduce, [&] {
+            rt::checkLaunch(t.icpReduceSolve(s, rows, l, device, kernels.scratch()), "reduce+solve (device ICP)");
           });
-          continue;
         }
-        timed(kfusion::kTrack, [&] { rt::checkLaunch(t.icpTrack(s, levels[l], device), "track (device ICP)"); });
-        const ImageView<const kfusion::TrackData> rows{levels[l].out.data, levels[l].out.size};
-        timed(kfusion::kReduce, [&] {
-          rt::checkLaunch(t.icpReduceSolve(s, rows, l, device, kernels.scratch()), "reduce+solve (device ICP)");
-        });
-      }
+    }
     timed(kfusion::kSolve, [&] { rt::copyToHost(output.get(), device, sizeof(IcpDeviceState), s, "device ICP"); });
   }
 
@@ -135,6 +140,21 @@ DeviceIcp::DeviceIcp(kfusion::Kernels& kernels, const kfusion::IcpProblem& probl
     a.level = int(l);
     impl_->levels.push_back(a);
     impl_->iterations.push_back(level.iterations);
+  }
+  if (options.launch == IcpLaunch::persistent) {
+    if (options.graph) throw Error("device ICP: the persistent kernel is one launch a frame; it takes no graph");
+    cuda.context()->makeCurrent();
+    IcpFrameArgs& f = impl_->frame;
+    f.levels = int(problem.levels.size());
+    for (int l = 0; l < f.levels; ++l) {
+      f.level[l] = impl_->levels[size_t(l)];
+      f.iterations[l] = impl_->iterations[size_t(l)];
+    }
+    const uint2 finest = problem.levels[0].track->size();
+    rt::checkLaunch(cuda.table().icpFrameBlocks(finest.x * finest.y, f.blocks), "the frame's ICP (persistent)");
+    impl_->framePartials =
+        DeviceMemory(cuda.context(), 2 * sizeof(double) * f.blocks * kfusion::kReductionSize, "device ICP");
+    f.partials = impl_->framePartials.as<double>();
   }
 }
 

@@ -8,13 +8,15 @@
 // device. Iterations after a level converged are still launched (the host does not know) but
 // return at once; they count as calls of their kernels.
 //
-// Modes: two kernels per iteration (track; reduce + solve) or one (track, reduce and solve fused);
-// launched one by one on the stream, or captured once in a CUDA graph and replayed each frame.
+// Modes: two kernels per iteration (track; reduce + solve) or one (track, reduce and solve fused),
+// launched one by one on the stream or captured once in a CUDA graph and replayed each frame; or
+// one kernel for the whole frame (persistent: a cooperative launch that loops over the levels and
+// iterations itself, with a grid barrier per iteration, and stops a level when it converges).
 //
 // Timing (events mode): the tracker records its own events between its launches (in a graph they
 // are event-record nodes) and adds the intervals to the timer: track, reduce (the solve runs in
 // its last block) and solve (the state's copies to and from the device, once each a frame); a
-// fused iteration counts as track. In sync mode it launches one by one between the timer's
+// fused iteration, and the persistent kernel (one call), count as track. In sync mode it launches one by one between the timer's
 // begin/end, which synchronise, whatever the mode asked.
 #pragma once
 
@@ -27,9 +29,15 @@
 
 namespace slamperf::cuda {
 
+enum class IcpLaunch {
+  trackThenReduce,  // per iteration: track; reduce + solve
+  fused,            // per iteration: one kernel (track, reduce and solve)
+  persistent,       // per frame: one kernel
+};
+
 struct IcpOptions {
-  bool fuseTrackAndReduce = false;  // one kernel per iteration instead of two
-  bool graph = false;               // capture the frame's launches once, replay them every frame
+  IcpLaunch launch = IcpLaunch::trackThenReduce;
+  bool graph = false;  // capture the frame's launches once, replay them every frame (not persistent)
 };
 
 struct IcpResult : kfusion::IcpOutcome {

@@ -2,6 +2,7 @@
 // function of kernels/kfusion/math.h, as the CPU loops do; nothing of the math is restated here.
 // Included by kernels_exact.cu and kernels_fused.cu, which set SLAMPERF_CUDA_VARIANT (the namespace)
 // and SLAMPERF_CUDA_VARIANT_NAME, and are compiled with and without FMA contraction.
+#include <cooperative_groups.h>
 #include <cuda_runtime.h>
 
 #include "cuda/launch.h"
@@ -10,6 +11,8 @@
 
 namespace slamperf::cuda::SLAMPERF_CUDA_VARIANT {
 namespace {
+
+namespace cg = cooperative_groups;
 
 using kfusion::kReductionSize;
 using kfusion::TrackData;
@@ -134,11 +137,10 @@ __device__ __forceinline__ void foldHalf(double* s, unsigned lane) {
 constexpr int kReduceWarps = kReduceThreads / 32;
 static_assert(kReductionSize == 32, "one reduction value per lane");
 
-// Reduces `sums` over the grid; returns true in the last block, where totals[] (shared) then holds
-// the grid's sums. Every thread of every block must call it.
-__device__ bool gridReduce(double (&sums)[kReductionSize], const ReduceScratch& scratch, double* totals) {
-  __shared__ double warpTotals[kReduceWarps][32];
-  __shared__ bool isLast;
+// Folds each thread's sums to the block's: lane i of warp 0 returns the block's total of value i
+// (the other warps return 0). Every thread of the block must call it.
+template <int Warps>
+__device__ double blockSum(double (&sums)[kReductionSize], double (&warpTotals)[Warps][32]) {
   const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32;
   foldHalf<16>(sums, lane);
   foldHalf<8>(sums, lane);
@@ -147,9 +149,37 @@ __device__ bool gridReduce(double (&sums)[kReductionSize], const ReduceScratch& 
   foldHalf<1>(sums, lane);
   warpTotals[warp][lane] = sums[0];
   __syncthreads();
+  double total = 0;
+  if (warp == 0)
+    for (int w = 0; w < Warps; ++w) total += warpTotals[w][lane];
+  return total;
+}
+
+// The blocks' partial sums (`blocks` of them, kReductionSize each) added in an order that depends
+// only on `blocks`: warp w adds blocks w, w + Warps, ...; warp 0 then the warps' sums. Lane i of
+// warp 0 returns total i. Every thread of the block must call it, after a barrier that follows the
+// last use of warpTotals; __ldcg reads the partials from L2, never from a stale L1 line.
+template <int Warps>
+__device__ double sumPartials(const double* partials, unsigned blocks, double (&warpTotals)[Warps][32]) {
+  const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32;
+  double sum = 0;
+  for (unsigned b = warp; b < blocks; b += Warps) sum += __ldcg(&partials[b * kReductionSize + lane]);
+  warpTotals[warp][lane] = sum;
+  __syncthreads();
+  double total = 0;
+  if (warp == 0)
+    for (int w = 0; w < Warps; ++w) total += warpTotals[w][lane];
+  return total;
+}
+
+// Reduces `sums` over the grid; returns true in the last block, where totals[] (shared) then holds
+// the grid's sums. Every thread of every block must call it.
+__device__ bool gridReduce(double (&sums)[kReductionSize], const ReduceScratch& scratch, double* totals) {
+  __shared__ double warpTotals[kReduceWarps][32];
+  __shared__ bool isLast;
+  const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32;
+  const double blockTotal = blockSum(sums, warpTotals);
   if (warp == 0) {
-    double blockTotal = 0;
-    for (int w = 0; w < kReduceWarps; ++w) blockTotal += warpTotals[w][lane];
     if (gridDim.x == 1) {
       totals[lane] = blockTotal;
     } else {
@@ -168,15 +198,8 @@ __device__ bool gridReduce(double (&sums)[kReductionSize], const ReduceScratch& 
   __syncthreads();
   if (gridDim.x == 1) return true;
   if (!isLast) return false;
-  // The last block: warp w adds blocks w, w + 8, ...; __ldcg reads them from L2, not a stale L1.
-  double sum = 0;
-  for (unsigned b = warp; b < gridDim.x; b += kReduceWarps)
-    sum += __ldcg(&scratch.partials[b * kReductionSize + lane]);
-  warpTotals[warp][lane] = sum;  // warp 0 read warpTotals before the barrier above
-  __syncthreads();
+  const double total = sumPartials(scratch.partials, gridDim.x, warpTotals);
   if (warp == 0) {
-    double total = 0;
-    for (int w = 0; w < kReduceWarps; ++w) total += warpTotals[w][lane];
     totals[lane] = total;
     if (lane == 0) *scratch.ticket = 0;  // every other block has taken its ticket: ready for the next launch
   }
@@ -251,21 +274,66 @@ __global__ void __launch_bounds__(kReduceThreads)
   if (gridReduce(sums, scratch, totals) && threadIdx.x == 0) solveStep(totals, state, level);
 }
 
-__global__ void __launch_bounds__(kReduceThreads)
-    icpTrackReduceSolveKernel(IcpTrackArgs a, IcpDeviceState* state, ReduceScratch scratch) {
-  if (levelDone(state, a.level)) return;
-  const Mat4 Ttrack = loadMat4(state->Ttrack), view = loadMat4(state->projectReference);
-  double sums[kReductionSize] = {};
+// Tracks pixels first, first + stride, ... of the level's image: stores each row (for renderTrack)
+// and adds it to the thread's sums.
+__device__ __forceinline__ void trackAndAccumulate(const IcpTrackArgs& a, const Mat4& Ttrack, const Mat4& view,
+                                                   unsigned first, unsigned stride, double (&sums)[kReductionSize]) {
   const unsigned width = a.out.size.x, n = a.out.size.x * a.out.size.y;
-  for (unsigned i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) {
+  for (unsigned i = first; i < n; i += stride) {
     const unsigned x = i % width, y = i / width;
     const TrackData row = kfusion::trackPixel(a.inVertex, a.inNormal, a.refVertex, a.refNormal, x, y, Ttrack,
                                               view, a.distThreshold, a.normalThreshold);
     storeRow(&a.out(x, y), row);
     kfusion::accumulateTrack(sums, row);
   }
+}
+
+__global__ void __launch_bounds__(kReduceThreads)
+    icpTrackReduceSolveKernel(IcpTrackArgs a, IcpDeviceState* state, ReduceScratch scratch) {
+  if (levelDone(state, a.level)) return;
+  double sums[kReductionSize] = {};
+  trackAndAccumulate(a, loadMat4(state->Ttrack), loadMat4(state->projectReference),
+                     blockIdx.x * blockDim.x + threadIdx.x, gridDim.x * blockDim.x, sums);
   __shared__ double totals[kReductionSize];
   if (gridReduce(sums, scratch, totals) && threadIdx.x == 0) solveStep(totals, state, a.level);
+}
+
+// The persistent ICP: a frame's every level and iteration in one cooperative launch, so no launch
+// gap and no last-block wait between iterations; one grid barrier per iteration instead. Each block
+// writes its partial sums, and after the barrier every block adds all partials in the same order
+// and solves them itself (one thread; the same inputs and code give every block the same pose
+// bit for bit, so all take the same path through the loop). The partials alternate between two
+// halves of args.partials: a block writes iteration k + 1's only after the barrier of iteration k,
+// and iteration k + 2's (the same half as k's) only after every block has passed iteration k + 1's,
+// that is after every block has finished reading iteration k's.
+__global__ void __launch_bounds__(kIcpFrameThreads) icpFrameKernel(IcpFrameArgs f, IcpDeviceState* state) {
+  constexpr int kWarps = kIcpFrameThreads / 32;
+  __shared__ double warpTotals[kWarps][32];
+  __shared__ double totals[kReductionSize];
+  __shared__ IcpDeviceState s;  // this block's copy of the state
+  const cg::grid_group grid = cg::this_grid();
+  if (threadIdx.x == 0) s = *state;
+  __syncthreads();
+  const Mat4 view = loadMat4(s.projectReference);
+  const unsigned warp = threadIdx.x / 32, lane = threadIdx.x % 32;
+  unsigned half = 0;
+  for (int l = f.levels - 1; l >= 0; --l)
+    for (int i = 0; i < f.iterations[l] && !s.converged[l]; ++i) {
+      double sums[kReductionSize] = {};
+      trackAndAccumulate(f.level[l], loadMat4(s.Ttrack), view, blockIdx.x * blockDim.x + threadIdx.x,
+                         gridDim.x * blockDim.x, sums);
+      double* partials = f.partials + size_t(half) * gridDim.x * kReductionSize;
+      const double blockTotal = blockSum(sums, warpTotals);
+      if (warp == 0) partials[blockIdx.x * kReductionSize + lane] = blockTotal;
+      grid.sync();  // also a block barrier: warp 0 has read warpTotals
+      const double total = sumPartials(partials, gridDim.x, warpTotals);
+      if (warp == 0) totals[lane] = total;
+      __syncthreads();
+      if (threadIdx.x == 0) solveStep(totals, &s, l);
+      __syncthreads();  // the pose and the level's convergence, for every thread
+      half ^= 1;
+    }
+  if (blockIdx.x == 0 && threadIdx.x == 0) *state = s;
 }
 
 __global__ void solveOnceKernel(IcpDeviceState* state, int level) {
@@ -493,6 +561,31 @@ LaunchResult launchIcpTrackReduceSolve(rt::Stream s, const IcpTrackArgs& a, IcpD
   return launched();
 }
 
+// A block per SM, or fewer when the finest level has fewer pixels than the SMs' threads: each
+// block adds every partial, so fewer, larger blocks keep that short.
+LaunchResult icpFrameBlocks(unsigned largestLevelPixels, unsigned& blocks) {
+  int device = 0, multiprocessors = 0, cooperative = 0, perMultiprocessor = 0;
+  if (const cudaError_t e = cudaGetDevice(&device)) return int(e);
+  if (const cudaError_t e = cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device))
+    return int(e);
+  if (const cudaError_t e = cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, device))
+    return int(e);
+  if (const cudaError_t e =
+          cudaOccupancyMaxActiveBlocksPerMultiprocessor(&perMultiprocessor, icpFrameKernel, kIcpFrameThreads, 0))
+    return int(e);
+  if (!cooperative || perMultiprocessor < 1) return int(cudaErrorCooperativeLaunchTooLarge);
+  const unsigned needed = (largestLevelPixels + kIcpFrameThreads - 1) / kIcpFrameThreads;
+  blocks = needed < unsigned(multiprocessors) ? (needed < 1 ? 1 : needed) : unsigned(multiprocessors);
+  return 0;
+}
+
+LaunchResult launchIcpFrame(rt::Stream s, const IcpFrameArgs& args, IcpDeviceState* state) {
+  IcpFrameArgs a = args;
+  void* parameters[] = {&a, &state};
+  return int(cudaLaunchCooperativeKernel(reinterpret_cast<const void*>(icpFrameKernel), dim3(a.blocks),
+                                         dim3(kIcpFrameThreads), parameters, 0, stream(s)));
+}
+
 LaunchResult launchSolveOnce(rt::Stream s, IcpDeviceState* state, int level) {
   solveOnceKernel<<<1, 32, 0, stream(s)>>>(state, level);
   return launched();
@@ -572,6 +665,8 @@ const KernelTable& table() {
       launchIcpTrack,
       launchIcpReduceSolve,
       launchIcpTrackReduceSolve,
+      icpFrameBlocks,
+      launchIcpFrame,
       launchSolveOnce,
   };
   return t;

@@ -229,9 +229,11 @@ void CudaKFusionKernels::renderVolume(DeviceImage<uchar4>& out, const DeviceVolu
 
 std::unique_ptr<kfusion::FrameTracker> CudaKFusionKernels::makeFrameTracker(const kfusion::IcpProblem& problem) {
   if (icp_ == IcpMode::host) return nullptr;
-  const bool fused = icp_ == IcpMode::fused || icp_ == IcpMode::fusedGraph;
+  const IcpLaunch launch = icp_ == IcpMode::persistent                          ? IcpLaunch::persistent
+                           : icp_ == IcpMode::fused || icp_ == IcpMode::fusedGraph ? IcpLaunch::fused
+                                                                                   : IcpLaunch::trackThenReduce;
   const bool graph = icp_ == IcpMode::graph || icp_ == IcpMode::fusedGraph;
-  return std::make_unique<DeviceIcp>(*this, problem, IcpOptions{fused, graph});
+  return std::make_unique<DeviceIcp>(*this, problem, IcpOptions{launch, graph});
 }
 
 // ---- making one ---------------------------------------------------------------------------------------

@@ -23,8 +23,9 @@ enum class IcpMode {
   graph,       // as device, captured once as a CUDA graph and replayed every frame
   fused,       // one kernel per iteration (track, reduce and solve)
   fusedGraph,  // as fused, as a graph
+  persistent,  // one cooperative kernel for the frame's whole ICP, a grid barrier per iteration
 };
-inline constexpr const char* kIcpModeNames[] = {"host", "device", "graph", "fused", "fused_graph"};
+inline constexpr const char* kIcpModeNames[] = {"host", "device", "graph", "fused", "fused_graph", "persistent"};
 
 struct Options {
   std::string device;             // as the `device` parameter: empty, an index, or part of a name

@@ -75,6 +75,19 @@ struct IcpTrackArgs {
   int level;
 };
 
+// The persistent ICP (kernels.cuh, icpFrameKernel): a frame's whole ICP in one cooperative launch of
+// `blocks` blocks of kIcpFrameThreads, with `partials` room for 2 * blocks * kReductionSize doubles.
+// 384 threads: the kernel holds 32 double sums and the solve in some 156 registers, which 512
+// threads a block would cap at 128 (ptxas then spills).
+constexpr int kIcpFrameThreads = 384;
+struct IcpFrameArgs {
+  IcpTrackArgs level[kMaxIcpLevels];
+  int iterations[kMaxIcpLevels];
+  int levels;
+  unsigned blocks;
+  double* partials;
+};
+
 // cudaError_t, as an int (0: success); rt::checkLaunch turns it into an Error naming the kernel.
 using LaunchResult = int;
 
@@ -121,6 +134,11 @@ struct KernelTable {
                                  IcpDeviceState* state, const ReduceScratch& scratch);
   LaunchResult (*icpTrackReduceSolve)(rt::Stream, const IcpTrackArgs& args, IcpDeviceState* state,
                                       const ReduceScratch& scratch);
+  // The persistent ICP's grid on the current device for a finest level of that many pixels (at
+  // most a block per SM: all must be resident at once); an error if the device cannot launch
+  // cooperatively.
+  LaunchResult (*icpFrameBlocks)(unsigned largestLevelPixels, unsigned& blocks);
+  LaunchResult (*icpFrame)(rt::Stream, const IcpFrameArgs& args, IcpDeviceState* state);
   // One thread solving a given reduction as the ICP does (for tests): twist[6] and the pose update
   // of state->pose; returns through `state` like an ICP iteration.
   LaunchResult (*solveOnce)(rt::Stream, IcpDeviceState* state, int level);

@@ -28,7 +28,9 @@ constexpr double kSolveDropBelow = 1e-6;       // solveTwist's SVD threshold, re
 constexpr double kProvenCondition = 1e6;  // the Cholesky path's proof needs this bound
 
 SLAMPERF_HD bool choleskySolve(const double (&A)[6][6], const double (&b)[6], double (&x)[6]) {
-  double L[6][6] = {};
+  // Multiplying by each pivot's reciprocal instead of dividing: 6 divisions instead of 36 on the
+  // chain of dependent operations a device thread runs alone (a double division is some 20).
+  double L[6][6] = {}, inverse[6];
 SLAMPERF_UNROLL
   for (int j = 0; j < 6; ++j) {
     double d = A[j][j];
@@ -36,24 +38,25 @@ SLAMPERF_UNROLL
     for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
     if (!(d > 0)) return false;
     L[j][j] = sqrt(d);
+    inverse[j] = 1 / L[j][j];
 SLAMPERF_UNROLL
     for (int i = j + 1; i < 6; ++i) {
       double s = A[i][j];
 SLAMPERF_UNROLL
       for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
-      L[i][j] = s / L[j][j];
+      L[i][j] = s * inverse[j];
     }
   }
   double Li[6][6] = {};  // L^-1, lower triangular
 SLAMPERF_UNROLL
   for (int j = 0; j < 6; ++j) {
-    Li[j][j] = 1 / L[j][j];
+    Li[j][j] = inverse[j];
 SLAMPERF_UNROLL
     for (int i = j + 1; i < 6; ++i) {
       double s = 0;
 SLAMPERF_UNROLL
       for (int k = j; k < i; ++k) s -= L[i][k] * Li[k][j];
-      Li[i][j] = s / L[i][i];
+      Li[i][j] = s * inverse[i];
     }
   }
   // trace(A^-1) = |L^-1|_F^2, since A^-1 = L^-T L^-1.

@@ -210,7 +210,7 @@ stage_runs() {
   have_data || return 0
   for ratio in 2 1; do
     run_fr1 cuda "$ratio" "cuda-r$ratio"
-    for icp in host device fused fused_graph; do
+    for icp in host device fused fused_graph persistent; do
       run_fr1 cuda "$ratio" "cuda-$icp-r$ratio" --param cuda.icp=$icp
     done
     run_fr1 cuda "$ratio" "cuda-sync-r$ratio" --sync
