@@ -208,9 +208,10 @@ have_data() {
 # NVIDIA's platform and openmp on the host's cores.
 stage_runs() {
   have_data || return 0
-  for ratio in 2 1; do
+  # SLAMPERF_GPU_ICP_MODES and SLAMPERF_GPU_RATIOS narrow the runs when device time is short.
+  for ratio in ${SLAMPERF_GPU_RATIOS:-2 1}; do
     run_fr1 cuda "$ratio" "cuda-r$ratio"
-    for icp in host device fused fused_graph persistent; do
+    for icp in ${SLAMPERF_GPU_ICP_MODES:-host device fused fused_graph persistent}; do
       run_fr1 cuda "$ratio" "cuda-$icp-r$ratio" --param cuda.icp=$icp
     done
     run_fr1 cuda "$ratio" "cuda-sync-r$ratio" --sync
