@@ -24,6 +24,7 @@
 #include "kfusion/params.h"
 #include "kfusion/pipeline.h"
 #include "kfusion_expect.h"
+#include "kfusion_reference_solve.h"
 #include "kfusion_test_inputs.h"
 #include "registry.h"
 

@@ -1,7 +1,7 @@
-// kfusion/solve.h, the 6x6 solve that backends running their own ICP use (cuda's device ICP),
-// against the pipeline's Eigen solve (solveTwist's SVD, se3Exp) on the host: the same pose update
-// on well-posed systems (Cholesky), on singular ones (the pseudo-inverse drops what the SVD drops),
-// on nearly singular ones, and on an empty reduction.
+// kfusion/solve.h, the 6x6 solve of the pipeline (updatePose) and of backends that run their own
+// ICP (cuda's device ICP), against Eigen's formulation (kfusion_reference_solve.h: solveTwist's
+// SVD, se3Exp): the same pose update on well-posed systems (Cholesky), on singular ones (the
+// pseudo-inverse drops what the SVD drops), on nearly singular ones, and on an empty reduction.
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
@@ -13,6 +13,7 @@
 
 #include "kfusion/pipeline.h"
 #include "kfusion/solve.h"
+#include "kfusion_reference_solve.h"
 #include "kfusion_test_inputs.h"
 
 namespace slamperf::kfusion {
@@ -28,13 +29,8 @@ struct Update {
 };
 
 Update shared(const Reduction& r, const Eigen::Isometry3d& pose) {
-  std::array<double, 16> m = rowMajor(pose);
-  double raw[16];
-  std::copy(m.begin(), m.end(), raw);
-  Update u{};
-  u.twistNorm = icpUpdate(r.data(), raw, u.cholesky);
-  std::copy(raw, raw + 16, m.begin());
-  u.pose = fromRowMajor(m);
+  Update u{pose, 0, false};
+  u.twistNorm = updatePose(r, u.pose, &u.cholesky);
   return u;
 }
 

@@ -1,45 +1,13 @@
 #include "kfusion/pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 
-#include <Eigen/SVD>
 #include <fmt/format.h>
 
+#include "kfusion/solve.h"
+
 namespace slamperf::kfusion {
-
-Eigen::Matrix<double, 6, 1> solveTwist(const Reduction& r) {
-  Eigen::Matrix<double, 6, 6> A;
-  Eigen::Matrix<double, 6, 1> b;
-  int k = 7;
-  for (int i = 0; i < 6; ++i) {
-    b(i) = r[1 + i];
-    for (int j = i; j < 6; ++j) A(i, j) = A(j, i) = r[k++];
-  }
-  Eigen::JacobiSVD<Eigen::Matrix<double, 6, 6>> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  svd.setThreshold(1e-6);
-  return svd.solve(b);
-}
-
-Eigen::Isometry3d se3Exp(const Eigen::Matrix<double, 6, 1>& twist) {
-  const Eigen::Vector3d v = twist.head<3>(), w = twist.tail<3>();
-  const double theta = w.norm();
-  Eigen::Matrix3d W;
-  W << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-  // Series coefficients of the left Jacobian; Taylor forms for tiny angles avoid 0/0.
-  double a, b;
-  if (theta < 1e-8) {
-    a = 0.5;
-    b = 1.0 / 6.0;
-  } else {
-    a = (1 - std::cos(theta)) / (theta * theta);
-    b = (theta - std::sin(theta)) / (theta * theta * theta);
-  }
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = theta < 1e-12 ? Eigen::Matrix3d::Identity() + W
-                             : Eigen::AngleAxisd(theta, w / theta).toRotationMatrix();
-  T.translation() = (Eigen::Matrix3d::Identity() + a * W + b * W * W) * v;
-  return T;
-}
 
 Mat4 toMat4(const Eigen::Matrix4d& m) {
   Mat4 r;
@@ -60,6 +28,19 @@ Eigen::Isometry3d fromRowMajor(const std::array<double, 16>& m) {
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) pose.matrix()(r, c) = m[4 * r + c];
   return pose;
+}
+
+double updatePose(const Reduction& reduction, Eigen::Isometry3d& pose, bool* cholesky) {
+  const std::array<double, 16> m = rowMajor(pose);
+  double raw[16];
+  std::copy(m.begin(), m.end(), raw);
+  bool solvedByCholesky = false;
+  const double twistNorm = icpUpdate(reduction.data(), raw, solvedByCholesky);
+  std::array<double, 16> updated;
+  std::copy(raw, raw + 16, updated.begin());
+  pose = fromRowMajor(updated);
+  if (cholesky) *cholesky = solvedByCholesky;
+  return twistNorm;
 }
 
 Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intrinsics camera, KernelTimer& timer)
@@ -152,13 +133,10 @@ bool Pipeline::track(FrameStatus& status) {
                          projectReference, params_.distThreshold, params_.normalThreshold);
         });
         timed(kReduce, [&] { reduction = kernels_.reduce(trackData_[l], trackData_[l].size()); });
-        Eigen::Matrix<double, 6, 1> twist;
-        timed(kSolve, [&] {
-          twist = solveTwist(reduction);
-          pose_ = se3Exp(twist) * pose_;
-        });
+        double twistNorm = 0;
+        timed(kSolve, [&] { twistNorm = updatePose(reduction, pose_); });
         ++status.icpIterations;
-        if (twist.norm() < params_.icpThreshold) break;
+        if (twistNorm < params_.icpThreshold) break;
       }
     }
   }

@@ -1,7 +1,7 @@
 // The KinectFusion pipeline: preprocessing, coarse-to-fine ICP with the 6x6 solve on the host,
 // pose acceptance, integration, raycast and rendering, at the configured rates. It drives any
 // backend through the Kernels interface and never touches pixels itself. A backend that offers a
-// FrameTracker runs the ICP loop itself (the same loop, the solve of kfusion/solve.h).
+// FrameTracker runs the ICP loop itself (the same loop and the same solve, kfusion/solve.h).
 #pragma once
 
 #include <array>
@@ -24,11 +24,10 @@ struct FrameStatus {
   float inlierFraction = 0;
 };
 
-// The 6x6 normal equations from a reduction, solved by SVD (singular values below 1e-6 of the
-// largest are dropped, as SLAMBench's TooN backsub). Returns the twist (v, w): translation first.
-Eigen::Matrix<double, 6, 1> solveTwist(const Reduction& reduction);
-// exp of a twist (v, w) in SE(3).
-Eigen::Isometry3d se3Exp(const Eigen::Matrix<double, 6, 1>& twist);
+// One ICP iteration's update from its reduction, by kfusion/solve.h (the same code a backend's own
+// ICP runs): pose = exp(twist) * pose with the twist solving the 6x6 normal equations. Returns
+// |twist|; `cholesky`, if given, says which path solved it.
+double updatePose(const Reduction& reduction, Eigen::Isometry3d& pose, bool* cholesky = nullptr);
 Mat4 toMat4(const Eigen::Isometry3d& pose);
 Mat4 toMat4(const Eigen::Matrix4d& m);
 // A pose as the 16 row-major doubles a FrameTracker takes, and back.

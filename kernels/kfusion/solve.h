@@ -1,6 +1,7 @@
-// The ICP's 6x6 solve and pose update as plain code, for backends that run a frame's whole ICP
-// themselves (FrameTracker in kernels.h; the cuda backend's device ICP). They compute what the
-// pipeline's host loop computes with Eigen (solveTwist, se3Exp in pipeline.h), in double:
+// The ICP's 6x6 solve and pose update as plain code, in double: the pipeline's host loop
+// (kfusion::updatePose) and backends that run a frame's whole ICP themselves (FrameTracker in
+// kernels.h; the cuda backend's device ICP) all use it. It computes what Eigen's formulation
+// computes (tests/kfusion_reference_solve.h: solveTwist, se3Exp):
 //
 // solveTwist solves with an SVD, dropping singular values below 1e-6 of the largest. Here a
 // Cholesky factorisation solves it when it can prove that nothing would be dropped (then both give
