@@ -872,6 +872,14 @@ kernel void renderTrack(global uchar* restrict out, global const TrackData* rest
   }
 }
 
+// shadeSurface's colour (0..255 per channel) of a surface point with normal n.
+INLINE Vec3 shade(Vec3 pos, Vec3 n, float4 light, float4 ambient) {
+  const float diffuse = fmax(dot3(n, normalize3(sub3(vec3(light.x, light.y, light.z), pos))), 0.0f);
+  return scale3(vec3(clampf(diffuse + ambient.x, 0, 1), clampf(diffuse + ambient.y, 0, 1),
+                     clampf(diffuse + ambient.z, 0, 1)),
+                255.0f);
+}
+
 kernel void renderVolume(global uchar* restrict out, uint width, uint height, global short* restrict volume,
                          uint4 size, float4 dim, Mat4 view, float4 march, float mu, float4 light,
                          float4 ambient) {
@@ -889,10 +897,7 @@ kernel void renderVolume(global uchar* restrict out, uint width, uint height, gl
     storeColour(out, i, 0, 0, 0);
     return;
   }
-  const float diffuse = fmax(dot3(n, normalize3(sub3(vec3(light.x, light.y, light.z), pos))), 0.0f);
-  const Vec3 c = scale3(vec3(clampf(diffuse + ambient.x, 0, 1), clampf(diffuse + ambient.y, 0, 1),
-                             clampf(diffuse + ambient.z, 0, 1)),
-                        255.0f);
+  const Vec3 c = shade(pos, n, light, ambient);
   storeColour(out, i, (uchar)c.x, (uchar)c.y, (uchar)c.z);
 }
 
@@ -911,10 +916,7 @@ kernel void renderVolumeLanes(global uchar* restrict out, uint width, uint heigh
     bool found, valid;
     const Vec3 pos = segmentHit(&r, l, x0, y, view, &found);
     const Vec3 n = segmentNormal(v, pos, found, &valid);
-    const float diffuse = fmax(dot3(n, normalize3(sub3(vec3(light.x, light.y, light.z), pos))), 0.0f);
-    const Vec3 c = scale3(vec3(clampf(diffuse + ambient.x, 0, 1), clampf(diffuse + ambient.y, 0, 1),
-                               clampf(diffuse + ambient.z, 0, 1)),
-                          255.0f);
+    const Vec3 c = shade(pos, n, light, ambient);
     storeColour(row, l, valid ? (uchar)c.x : 0, valid ? (uchar)c.y : 0, valid ? (uchar)c.z : 0);
   }
 }
