@@ -7,9 +7,11 @@
 //                                   integration every frame, rendering every 4th), one iteration =
 //                                   the whole sequence; fps of the computation (preprocessing through
 //                                   raycast, as `slamperf run` counts it) and of the host wall clock
-//   cuda/volume/<data>/r<ratio>/<kernels>
+//   cuda/volume/<data>/r<ratio>/<variant>
 //                                   integrate and raycast on the sequence's last frame and volume:
-//                                   time, the bytes integrate moves, bandwidth against cuda/copy
+//                                   time, the bytes integrate moves, bandwidth against cuda/copy;
+//                                   <variant> is exact or fma (the culled integrate, as <kernels>)
+//                                   or sweep (`cuda.integrate=sweep`: every voxel, exact kernels)
 //
 // <mode> is where a frame's ICP runs (19 iterations with the default 10, 5, 4), the `cuda.icp`
 // parameter: host (track, reduce, 32 floats to the host, solve there, every iteration), device
@@ -193,10 +195,11 @@ void addFrameTimes(const std::vector<double>& ms, FramesResult& r) {
 
 // integrate and raycast on the last frame: the median of 20 runs each, integrate from the same
 // volume every time (restored by a device copy between runs, not timed), and the bytes integrate
-// moves: the voxels of each row's frustum part read, the voxels it changes written.
+// moves: the voxels it reads (culled: each row's frustum part; sweep: every voxel), the voxels it
+// changes written.
 VolumeMeasure measureVolume(Kernels& kernels, kfusion::DeviceVolume& volume, const DeviceImage<float>& depth,
-                            const Eigen::Isometry3d& pose, const Intrinsics& camera,
-                            const kfusion::Params& p) {
+                            const Eigen::Isometry3d& pose, const Intrinsics& camera, const kfusion::Params& p,
+                            IntegrateMode mode) {
   VolumeMeasure m;
   auto& cuda = dynamic_cast<CudaKFusionKernels&>(kernels);
   const auto& context = cuda.context();
@@ -231,20 +234,23 @@ VolumeMeasure measureVolume(Kernels& kernels, kfusion::DeviceVolume& volume, con
   }
   m.integrateMs = median(integrate);
   m.raycastMs = median(raycast);
-  // Bytes: rows as the kernel visits them (rowInFrustum, up to the deepest sample + mu), changed
-  // voxels from a before/after copy.
-  const kfusion::VolumeView host{nullptr, g.resolution, g.dimension};
-  float deepest = 0;
-  for (const float d : depth.download()) deepest = std::max(deepest, d);
-  double readVoxels = 0;
-  for (unsigned z = 0; z < g.resolution.z; ++z)
-    for (unsigned y = 0; y < g.resolution.y; ++y) {
-      int first, last;
-      kfusion::rowInFrustum(kfusion::voxelRow(host, invTrack, y, z), K, depth.size(), int(g.resolution.x),
-                            first, last, deepest + p.mu);
-      readVoxels += last - first;
-    }
+  // Bytes: voxels as the kernel visits them (sweep: all; culled: rowInFrustum, up to the deepest
+  // sample + mu), changed voxels from a before/after copy.
   std::vector<short2> before(kfusion::DeviceVolume::voxels(g)), after(before.size());
+  double readVoxels = double(before.size());
+  if (mode == IntegrateMode::culled) {
+    const kfusion::VolumeView host{nullptr, g.resolution, g.dimension};
+    float deepest = 0;
+    for (const float d : depth.download()) deepest = std::max(deepest, d);
+    readVoxels = 0;
+    for (unsigned z = 0; z < g.resolution.z; ++z)
+      for (unsigned y = 0; y < g.resolution.y; ++y) {
+        int first, last;
+        kfusion::rowInFrustum(kfusion::voxelRow(host, invTrack, y, z), K, depth.size(), int(g.resolution.x),
+                              first, last, deepest + p.mu);
+        readVoxels += last - first;
+      }
+  }
   saved.buffer().read(before.data());
   volume.buffer().read(after.data());  // the last timed integrate, from `saved`
   double changed = 0;
@@ -257,13 +263,14 @@ VolumeMeasure measureVolume(Kernels& kernels, kfusion::DeviceVolume& volume, con
   return m;
 }
 
-// kfusion::Pipeline over the sequence's first `frames` frames, with the ICP where `icp` says.
-FramesResult runFrames(const Sequence& s, size_t frames, int ratio, IcpMode icp, bool fma,
+// kfusion::Pipeline over the sequence's first `frames` frames, with the backend's `options` (the
+// ICP's mode, the kernels' arithmetic, integrate's formulation).
+FramesResult runFrames(const Sequence& s, size_t frames, int ratio, const Options& options,
                        bool measureVolumeKernels) {
   frames = std::min(frames, s.depth.size());
   const ParamSet params = settings(s, ratio);
   const kfusion::Params p = kfusion::fromParams(params);
-  const auto kernels = makeKFusionKernels(Options{"", fma, icp});
+  const auto kernels = makeKFusionKernels(options);
   Kernels& k = *kernels;
   const auto timer = k.device().makeTimer(kfusion::kKernelCount, TimingMode::events);
   FramesResult r;
@@ -291,7 +298,8 @@ FramesResult runFrames(const Sequence& s, size_t frames, int ratio, IcpMode icp,
     k.bilateralFilter(filtered, depth, kfusion::gaussianTaps(p.bilateralRadius, p.bilateralSigmaPixels),
                       p.bilateralSigmaRange, p.bilateralRadius);
     auto& volume = const_cast<kfusion::DeviceVolume&>(pipeline.volume());
-    r.volume = measureVolume(k, volume, filtered, pipeline.pose(), scaled(s.camera, 1.0f / float(ratio)), p);
+    r.volume = measureVolume(k, volume, filtered, pipeline.pose(), scaled(s.camera, 1.0f / float(ratio)), p,
+                             options.integrate);
   }
   return r;
 }
@@ -300,7 +308,8 @@ FramesResult runFrames(const Sequence& s, size_t frames, int ratio, IcpMode icp,
 const std::vector<Eigen::Vector3d>& pipelinePositions(const Sequence& s, int ratio) {
   static std::map<std::pair<std::string, int>, std::vector<Eigen::Vector3d>> cache;
   auto& positions = cache[{s.name, ratio}];
-  if (positions.empty()) positions = runFrames(s, kFrames, ratio, IcpMode::host, false, false).positions;
+  if (positions.empty())
+    positions = runFrames(s, kFrames, ratio, Options{"", false, IcpMode::host}, false).positions;
   return positions;
 }
 
@@ -310,11 +319,12 @@ void benchFrames(benchmark::State& state, const std::string& data, int ratio, Ic
     state.SkipWithError("no frames");
     return;
   }
+  const Options options{"", fma, mode};
   // Untimed first: the kernels load on their first launch (CUDA's lazy loading).
-  runFrames(s, kWarmupFrames, ratio, mode, fma, false);
+  runFrames(s, kWarmupFrames, ratio, options, false);
   FramesResult r;
   for (auto _ : state) {
-    r = runFrames(s, kFrames, ratio, mode, fma, false);
+    r = runFrames(s, kFrames, ratio, options, false);
     state.SetIterationTime(std::accumulate(r.computationMs.begin(), r.computationMs.end(), 0.0) * 1e-3);
   }
   const double computation = mean(r.computationMs), wall = mean(r.wallMs);
@@ -341,7 +351,7 @@ void benchFrames(benchmark::State& state, const std::string& data, int ratio, Ic
   state.counters["pose_gap_m"] = gap;
 }
 
-void benchVolume(benchmark::State& state, const std::string& data, int ratio, bool fma) {
+void benchVolume(benchmark::State& state, const std::string& data, int ratio, const Options& options) {
   const Sequence& s = sequence(data);
   if (s.depth.empty()) {
     state.SkipWithError("no frames");
@@ -349,7 +359,7 @@ void benchVolume(benchmark::State& state, const std::string& data, int ratio, bo
   }
   VolumeMeasure m;
   for (auto _ : state) {
-    m = runFrames(s, kFrames, ratio, IcpMode::host, fma, true).volume;
+    m = runFrames(s, kFrames, ratio, options, true).volume;
     state.SetIterationTime((m.integrateMs + m.raycastMs) * 1e-3);
   }
   const double copy = measureCopyBandwidth();
@@ -381,9 +391,16 @@ const bool registered = [] {
   if (std::filesystem::exists(dataFolder() + "/tum/fr1_rpy_250/depth.txt")) datasets.push_back("fr1_rpy");
   for (const std::string& data : datasets)
     for (int ratio : {2, 1}) {
-      for (bool fma : {false, true})
-        add(fmt::format("cuda/volume/{}/r{}/{}", data, ratio, fma ? "fma" : "exact"),
-            [=](benchmark::State& s) { benchVolume(s, data, ratio, fma); });
+      // The culled integrate in both arithmetics, and the full sweep (exact).
+      const std::pair<const char*, Options> volumeVariants[] = {
+          {"exact", Options{"", false, IcpMode::host}},
+          {"fma", Options{"", true, IcpMode::host}},
+          {"sweep", Options{"", false, IcpMode::host, IntegrateMode::sweep}}};
+      for (const auto& variant : volumeVariants) {
+        const Options options = variant.second;
+        add(fmt::format("cuda/volume/{}/r{}/{}", data, ratio, variant.first),
+            [=](benchmark::State& s) { benchVolume(s, data, ratio, options); });
+      }
       for (size_t mode = 0; mode < std::size(kIcpModeNames); ++mode)
         for (bool fma : {false, true})
           add(fmt::format("cuda/frames/{}/r{}/{}/{}", data, ratio, kIcpModeNames[mode], fma ? "fma" : "exact"),

@@ -285,6 +285,135 @@ TEST(CudaKernels, FusedVariantStaysCloseToTheExactOne) {
   EXPECT_LE(raysApart, rayVertices[0].size() / 100) << "rays whose hits are more than 1 mm apart";
 }
 
+// ---- integrate's two formulations (cuda.integrate) --------------------------------------------------
+
+TEST(CudaIntegrateMode, TheParameterOffersTheModesCulledFirst) {
+  const ParamSet params = allParams();
+  const auto spec = std::find_if(params.specs().begin(), params.specs().end(),
+                                 [](const ParamSpec& s) { return s.name == "cuda.integrate"; });
+  ASSERT_NE(spec, params.specs().end());
+  EXPECT_EQ(spec->choices, std::vector<std::string>(std::begin(cuda::kIntegrateModeNames),
+                                                    std::end(cuda::kIntegrateModeNames)));
+  EXPECT_EQ(params.choice("cuda.integrate"), cuda::kIntegrateModeNames[int(cuda::Options{}.integrate)]);
+  EXPECT_EQ(params.choice("cuda.integrate"), "culled");
+}
+
+// Voxels of `a` and `b` that differ; the first one's index in `first`.
+size_t voxelsApart(const std::vector<short2>& a, const std::vector<short2>& b, size_t& first) {
+  size_t n = 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i].x != b[i].x || a[i].y != b[i].y) first = n++ == 0 ? i : first;
+  return n;
+}
+
+// The sweep visits every voxel, the culled kernel only those that can change: after each
+// integration in turn, from the same `start`, both volumes must be cpp's bit for bit (the exact
+// kernels). depths[i] is seen from poses[i] (camera to world).
+void expectSweepMatchesCppAndCulled(const kfusion::VolumeGeometry& g, const std::vector<short2>& start,
+                                    const Camera& camera, const std::vector<std::vector<float>>& depths,
+                                    const std::vector<Eigen::Isometry3d>& poses, float mu, float maxWeight) {
+  const auto cpp = makeKFusionKernels("cpp", allParams()), culled = cudaKernels(),
+             sweep = cuda::makeKFusionKernels({"", false, cuda::IcpMode::graph, cuda::IntegrateMode::sweep});
+  Kernels* kernels[3] = {cpp.get(), culled.get(), sweep.get()};
+  const char* names[3] = {"cpp", "cuda culled", "cuda sweep"};
+  kfusion::DeviceVolume volumes[3];
+  for (int b = 0; b < 3; ++b) {
+    volumes[b] = kfusion::DeviceVolume(kernels[b]->device(), g);
+    volumes[b].buffer().write(start.data());
+  }
+  std::vector<short2> previous = start;
+  for (size_t i = 0; i < depths.size(); ++i) {
+    SCOPED_TRACE(fmt::format("integration {} of {}", i + 1, depths.size()));
+    std::vector<short2> after[3];
+    for (int b = 0; b < 3; ++b) {
+      kernels[b]->integrate(volumes[b], uploaded(*kernels[b], depths[i], camera.size),
+                            kfusion::toMat4(poses[i].inverse()), cameraMatrix(camera.k), mu, maxWeight);
+      after[b].resize(start.size());
+      volumes[b].buffer().read(after[b].data());
+    }
+    for (int b = 1; b < 3; ++b) {
+      size_t first = 0;
+      const size_t apart = voxelsApart(after[0], after[b], first);
+      const short2 got = after[b][first], expected = after[0][first];
+      EXPECT_EQ(apart, 0u) << names[b] << " vs cpp: the first of them, voxel " << first << ": (" << got.x << ", "
+                           << got.y << ") for (" << expected.x << ", " << expected.y << ")";
+    }
+    size_t first = 0;
+    EXPECT_GT(voxelsApart(previous, after[0], first), start.size() / 50) << "much of the volume should change";
+    previous = std::move(after[0]);
+  }
+}
+
+// A random scene, its analytic TSDF to start from, three views of it and one unstructured depth
+// image (every voxel in the frustum may change). Sizes no multiple of a warp (x) or of a row group
+// (y * z), so the sweep's partial warps and groups show.
+TEST(CudaIntegrateMode, SweepGivesCppsVolumeOnRandomInputs) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const uint64_t seed = testSeed();
+  Rng rng(seed);
+  SCOPED_TRACE(fmt::format("seed {}", seed));
+  const kfusion::VolumeGeometry g{{45, 33, 27}, {1.35f, 0.99f, 0.81f}};
+  const Eigen::Vector3d centre(0.675, 0.495, 0.405);
+  const Camera camera = randomCamera(rng, {120, 90});
+  std::vector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d eye = centre + Eigen::Vector3d(uniform(rng, -0.3, 0.3), uniform(rng, -0.3, 0.3), -0.9);
+    poses.push_back(lookAt(eye, centre + 0.2 * unitVector(rng)));
+  }
+  const Scene scene = randomScene(rng, poses[0], 0.5, 2.0);
+  const float mu = float(uniform(rng, 0.05, 0.15));
+  std::vector<std::vector<float>> depths;
+  for (int i = 0; i < 3; ++i) {
+    depths.push_back(renderDepth(scene, poses[i], camera));
+    addSensorNoise(depths.back(), rng, 0.002, 0.05);
+  }
+  depths.push_back(randomDepth(rng, camera.size, 0.3, 2.5));
+  // The start's weights are 10: the third integration meets the cap.
+  expectSweepMatchesCppAndCulled(g, analyticTsdf(scene, g, mu), camera, depths, poses, mu, 12);
+}
+
+// The plane and sphere at 320x240 in a 128^3 volume, from its analytic TSDF, four frames of a
+// slowly moving camera.
+TEST(CudaIntegrateMode, SweepGivesCppsVolumeOnTheSyntheticScene) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const uint64_t seed = testSeed();
+  Rng rng(seed);
+  SCOPED_TRACE(fmt::format("seed {}", seed));
+  const double size = 2.0;
+  const kfusion::VolumeGeometry g{{128, 128, 128}, {2, 2, 2}};
+  const Scene scene = planeSphereScene(size);
+  const Camera camera = kinectCamera({320, 240});
+  std::vector<Eigen::Isometry3d> poses = {planeSphereCamera(size)};
+  std::vector<std::vector<float>> depths;
+  for (int i = 0; i < 4; ++i) {
+    if (i > 0) poses.push_back(poses.back() * smallMotion(rng, 0.02, 0.02));
+    depths.push_back(renderDepth(scene, poses.back(), camera));
+    addSensorNoise(depths.back(), rng, 0.001, 0.02);
+  }
+  expectSweepMatchesCppAndCulled(g, analyticTsdf(scene, g, 0.1), camera, depths, poses, 0.1f, 100);
+}
+
+// More row groups (4096 x 1040 rows, 8 a group) than 65535 blocks of 8 warps take: the sweep's
+// grid strides over the rest (z >= 1023). Rows of 1 voxel: a warp's lanes past x = 0 touch
+// nothing. The camera looks along +x at the slab's far end (high z), where the strided rows lie.
+TEST(CudaIntegrateMode, SweepCoversMoreRowsThanTheGridHasBlocks) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const uint64_t seed = testSeed();
+  Rng rng(seed);
+  SCOPED_TRACE(fmt::format("seed {}", seed));
+  const kfusion::VolumeGeometry g{{1, 4096, 1040}, {0.001f, 4.096f, 1.04f}};
+  const Camera camera = randomCamera(rng, {64, 48});
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<std::vector<float>> depths;
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::Vector3d eye(-0.8, uniform(rng, 1.9, 2.2), uniform(rng, 0.85, 0.95));
+    poses.push_back(lookAt(eye, Eigen::Vector3d(0.001, eye.y(), 1.0)));
+    depths.push_back(randomDepth(rng, camera.size, 0.7, 1.2));
+  }
+  const std::vector<short2> empty(kfusion::DeviceVolume::voxels(g), kfusion::emptyVoxel());
+  expectSweepMatchesCppAndCulled(g, empty, camera, depths, poses, 0.1f, 100);
+}
+
 // ---- timing ---------------------------------------------------------------------------------------------
 
 void integrateThrice(Kernels& k, KernelTimer& timer) {

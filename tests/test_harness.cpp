@@ -473,6 +473,10 @@ TEST(BadInput, ParamErrorsNameTheKey) {
   o = runSlamperf("run --param icp.iterations=3,x --out " + quoted(dir / "run"), dir);
   expectUserError(o);
   EXPECT_CONTAINS(o.err, "'icp.iterations'");
+  o = runSlamperf("run --param cuda.integrate=full --out " + quoted(dir / "run"), dir);
+  expectUserError(o);
+  EXPECT_CONTAINS(o.err, "'cuda.integrate'");
+  EXPECT_CONTAINS(o.err, "not a valid choice; expected one of culled, sweep");
   o = runSlamperf("run --param mu --out " + quoted(dir / "run"), dir);
   expectUserError(o);
   EXPECT_CONTAINS(o.err, "key=value");

@@ -152,6 +152,7 @@ TEST(ParamSet, BadValuesAreErrorsNamingTheKey) {
   expectRejected(params, "volume.resolution", "128,64.5,32", "not a whole number");
   expectRejected(params, "icp.iterations", "10,,4", "not a number");
   expectRejected(params, "openmp.schedule", "fastest", "not a valid choice");
+  expectRejected(params, "cuda.integrate", "full", "not a valid choice");
 
   ParamSet types(everyType());
   expectRejected(types, "enabled", "maybe", "not a boolean");

@@ -29,6 +29,13 @@ const dim3 kRayBlock(16, 8);
 constexpr int kIntegrateWarps = 8;
 constexpr int kIntegrateRowsPerWarp = 8;
 constexpr int kIntegrateBatch = 4;  // voxels per lane loaded before the first is updated
+// integrate, sweep (every voxel): a warp is 32 consecutive voxels of kSweepRows consecutive rows,
+// each lane the same x in every row, all loaded before the first is updated; kSweepWarps warps a
+// block, each on its own group of rows. 8 rows: ptxas gives the kernel 61 registers (4 rows: 52),
+// either way 4 blocks an SM, so 8 loads a lane in flight, 32 KB an SM, cost no occupancy; the
+// H100's bandwidth times its DRAM latency is about 18 KB an SM.
+constexpr int kSweepWarps = 8;
+constexpr int kSweepRows = 8;
 
 dim3 gridFor(uint2 size, dim3 block) {
   return dim3((size.x + block.x - 1) / block.x, (size.y + block.y - 1) / block.y);
@@ -442,6 +449,47 @@ __global__ void __launch_bounds__(kIntegrateWarps * 32)
   }
 }
 
+// SLAMBench's formulation: every voxel of the volume, no frustum clip and no deepest-depth pass:
+// made to be bound by the volume's bytes (read each voxel, write the changed ones) where the culled
+// kernel is bound by latency. The voxels the culled kernel skips are those tsdfUpdated leaves as
+// they were, so the volume is the same bit for bit. Lane l sets up row l % kSweepRows of the
+// group (every lane busy, one setup each instead of one per row), the warp shares them by shuffle;
+// positions are base + x * xStep as everywhere. Warp w of block (bx, by) takes the x range
+// [32 bx, 32 bx + 32) of row groups by * kSweepWarps + w, ... striding by the grid (gridDim.y is
+// capped at 65535, so any volume is covered).
+__global__ void __launch_bounds__(kSweepWarps * 32)
+    integrateSweepKernel(VolumeView v, ImageView<const float> depth, Mat4 invTrack, Mat4 K, float mu,
+                         float maxWeight) {
+  constexpr unsigned all = 0xffffffffu;
+  constexpr int R = kSweepRows;
+  const unsigned lane = threadIdx.x, x = blockIdx.x * 32 + lane;
+  const unsigned rows = v.size.y * v.size.z, groups = (rows + R - 1) / R;
+  const bool inside = x < v.size.x;  // lanes past the row's end still shuffle, but touch no voxel
+  // The group index is the same for the whole warp (blockDim.x is 32): the shuffles are uniform.
+  for (unsigned g = blockIdx.y * kSweepWarps + threadIdx.y; g < groups; g += gridDim.y * kSweepWarps) {
+    const unsigned firstRow = g * R;
+    // The last group may be short: its lanes past the last row set up the last row, unused.
+    const unsigned mine = min(firstRow + lane % R, rows - 1);
+    const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, mine % v.size.y, mine / v.size.y);
+    // All R loads first; positions only afterwards, one row at a time (fewer registers live while
+    // the loads are in flight). CudaKFusionKernels::integrate: voxel indices fit 32 bits.
+    short2 old[R];
+#pragma unroll
+    for (int r = 0; r < R; ++r)
+      old[r] = inside && firstRow + r < rows ? v.data[(firstRow + r) * v.size.x + x] : kfusion::emptyVoxel();
+#pragma unroll
+    for (int r = 0; r < R; ++r) {
+      const float3 base = make3(__shfl_sync(all, row.base.x, r), __shfl_sync(all, row.base.y, r),
+                                __shfl_sync(all, row.base.z, r));
+      const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
+                                 __shfl_sync(all, row.xStep.z, r));
+      if (!inside || firstRow + r >= rows) continue;  // after the shuffles, which every lane joins
+      const short2 updated = kfusion::tsdfUpdated(old[r], base + xStep * float(x), depth, K, mu, maxWeight);
+      if (updated.x != old[r].x || updated.y != old[r].y) v.data[(firstRow + r) * v.size.x + x] = updated;
+    }
+  }
+}
+
 // ---- raycasting and rendering ----------------------------------------------------------------------
 
 __global__ void raycastKernel(ImageView<float3> vertex, ImageView<float3> normal, VolumeView v, Mat4 view,
@@ -613,6 +661,19 @@ LaunchResult launchIntegrate(rt::Stream s, VolumeView v, ImageView<const float> 
   return launched();
 }
 
+LaunchResult launchIntegrateSweep(rt::Stream s, VolumeView v, ImageView<const float> depth,
+                                  const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight) {
+  const unsigned rows = v.size.y * v.size.z;
+  // An empty image changes no voxel (tsdfUpdated would read its one clamped sample, out of bounds).
+  if (rows == 0 || v.size.x == 0 || empty(depth.size)) return 0;
+  const unsigned groups = (rows + kSweepRows - 1) / kSweepRows;
+  const unsigned blocksY = (groups + kSweepWarps - 1) / kSweepWarps;
+  const dim3 grid((v.size.x + 31) / 32, blocksY < 65535 ? blocksY : 65535);
+  integrateSweepKernel<<<grid, dim3(32, kSweepWarps), 0, stream(s)>>>(v, depth, toMat4(invTrack), toMat4(K), mu,
+                                                                      maxWeight);
+  return launched();
+}
+
 LaunchResult launchRaycast(rt::Stream s, ImageView<float3> vertex, ImageView<float3> normal, VolumeView v,
                            const Matrix4& view, const kfusion::RaycastParams& p) {
   if (empty(vertex.size)) return 0;
@@ -658,6 +719,7 @@ const KernelTable& table() {
       launchReduce,
       launchInitVolume,
       launchIntegrate,
+      launchIntegrateSweep,
       launchRaycast,
       launchRenderDepth,
       launchRenderTrack,

@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <cstring>
-#include <iterator>
 
 #include "cuda/icp.h"
 #include "cuda/kfusion_kernels.h"
@@ -48,8 +47,9 @@ bool within(uint2 inner, uint2 outer) { return inner.x <= outer.x && inner.y <= 
 
 }  // namespace
 
-CudaKFusionKernels::CudaKFusionKernels(int device, const KernelTable& table, IcpMode icp)
-    : context_(std::make_shared<Context>(device)), table_(table), icp_(icp) {
+CudaKFusionKernels::CudaKFusionKernels(int device, const KernelTable& table, IcpMode icp,
+                                       IntegrateMode integrate)
+    : context_(std::make_shared<Context>(device)), table_(table), icp_(icp), integrate_(integrate) {
   const rt::DeviceProperties& p = context_->properties();
   try {
     rt::checkLaunch(table.probe(),
@@ -189,8 +189,12 @@ void CudaKFusionKernels::integrate(DeviceVolume& volume, const DeviceImage<float
   require(DeviceVolume::voxels(volume.geometry()) <= 0xffffffffu, "integrate",
           "{} voxels (the kernel indexes voxels in 32 bits)", DeviceVolume::voxels(volume.geometry()));
   context_->makeCurrent();
-  rt::checkLaunch(table_.integrate(context_->stream(), deviceView(volume), deviceView(depth),
-                                   plainMatrix(invTrack), plainMatrix(K), mu, maxWeight, scratch_),
+  const rt::Stream stream = context_->stream();
+  const kfusion::VolumeView v = deviceView(volume);
+  const Matrix4 invTrack4 = plainMatrix(invTrack), K4 = plainMatrix(K);
+  rt::checkLaunch(integrate_ == IntegrateMode::sweep
+                      ? table_.integrateSweep(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight)
+                      : table_.integrate(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight, scratch_),
                   "integrate");
 }
 
@@ -241,18 +245,29 @@ std::unique_ptr<kfusion::FrameTracker> CudaKFusionKernels::makeFrameTracker(cons
 std::unique_ptr<kfusion::Kernels> makeKFusionKernels(const Options& options) {
   const int device = selectDevice(options.device);
   return std::make_unique<CudaKFusionKernels>(
-      device, options.fusedMultiplyAdd ? fusedKernels() : exactKernels(), options.icp);
+      device, options.fusedMultiplyAdd ? fusedKernels() : exactKernels(), options.icp, options.integrate);
 }
+
+namespace {
+
+// A choice parameter into its enum (the choices are `names`, in the enum's order), when the set
+// declares it; ParamSet has already refused any other value.
+template <class Mode, size_t N>
+void readMode(const ParamSet& params, const char* key, const char* const (&names)[N], Mode& mode) {
+  if (!params.has(key)) return;
+  const std::string& chosen = params.choice(key);
+  for (size_t i = 0; i < N; ++i)
+    if (chosen == names[i]) mode = Mode(i);
+}
+
+}  // namespace
 
 std::unique_ptr<kfusion::Kernels> makeKFusionKernels(const ParamSet& params) {
   Options options;
   if (params.has("device")) options.device = params.text("device");
   if (params.has("cuda.fmad")) options.fusedMultiplyAdd = params.boolean("cuda.fmad");
-  if (params.has("cuda.icp")) {
-    const std::string mode = params.choice("cuda.icp");
-    for (size_t i = 0; i < std::size(kIcpModeNames); ++i)
-      if (mode == kIcpModeNames[i]) options.icp = IcpMode(i);
-  }
+  readMode(params, "cuda.icp", kIcpModeNames, options.icp);
+  readMode(params, "cuda.integrate", kIntegrateModeNames, options.integrate);
   return makeKFusionKernels(options);
 }
 

@@ -27,15 +27,24 @@ enum class IcpMode {
 };
 inline constexpr const char* kIcpModeNames[] = {"host", "device", "graph", "fused", "fused_graph", "persistent"};
 
+// Which voxels integrate visits: the `cuda.integrate` parameter. Both give the same volume.
+enum class IntegrateMode {
+  culled,  // each row's part inside the frustum, no deeper than the deepest depth sample + mu
+  sweep,   // every voxel, as SLAMBench: bound by the bytes, to compare with the copy bandwidth
+};
+inline constexpr const char* kIntegrateModeNames[] = {"culled", "sweep"};
+
 struct Options {
   std::string device;             // as the `device` parameter: empty, an index, or part of a name
   bool fusedMultiplyAdd = false;  // the kernels built with nvcc's FMA contraction (else -fmad=false)
   IcpMode icp = IcpMode::graph;
+  IntegrateMode integrate = IntegrateMode::culled;
 };
 
 // Throws slamperf::Error when there is no device or none matches `device` (listing the devices).
 std::unique_ptr<kfusion::Kernels> makeKFusionKernels(const Options& options);
-// From run parameters: `device`, and `cuda.fmad` and `cuda.icp` when the set declares them.
+// From run parameters: `device`, and `cuda.fmad`, `cuda.icp` and `cuda.integrate` when the set
+// declares them.
 std::unique_ptr<kfusion::Kernels> makeKFusionKernels(const ParamSet& params);
 
 // The CUDA architectures the kernels were compiled for, as CMake was given them ("90").

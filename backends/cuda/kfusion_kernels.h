@@ -16,7 +16,8 @@ namespace slamperf::cuda {
 
 class CudaKFusionKernels final : public kfusion::Kernels {
  public:
-  CudaKFusionKernels(int device, const KernelTable& table, IcpMode icp = IcpMode::host);
+  CudaKFusionKernels(int device, const KernelTable& table, IcpMode icp = IcpMode::host,
+                     IntegrateMode integrate = IntegrateMode::culled);
   ~CudaKFusionKernels() override;
 
   Device& device() override { return *device_; }
@@ -54,6 +55,7 @@ class CudaKFusionKernels final : public kfusion::Kernels {
   std::shared_ptr<const Context> context_;
   const KernelTable& table_;
   IcpMode icp_;
+  IntegrateMode integrate_;
   std::unique_ptr<CudaDevice> device_;
   DeviceMemory partials_, ticket_, result_, deepest_;
   ReduceScratch scratch_{};

@@ -13,8 +13,10 @@
 #             gputest    ctest: only the CUDA and OpenCL tests
 #             sanitize   compute-sanitizer memcheck, racecheck and synccheck on the CUDA tests
 #             runs       slamperf run on fr1_rpy's first 100 frames: cuda (every cuda.icp mode,
-#                        events and --sync), opencl and openmp, at compute_size_ratio 2 and 1
-#             ncu        DRAM bytes of integrate and raycast from the hardware counters
+#                        cuda.integrate=sweep, events and --sync), opencl and openmp, at
+#                        compute_size_ratio 2 and 1
+#             ncu        DRAM bytes of integrate (culled and sweep) and raycast from the hardware
+#                        counters
 #             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             table      the summary
@@ -204,8 +206,9 @@ have_data() {
   return 1
 }
 
-# cuda in each place the ICP can run (cuda.icp; the default is graph), with --sync, then opencl on
-# NVIDIA's platform and openmp on the host's cores.
+# cuda in each place the ICP can run (cuda.icp; the default is graph), with integrate sweeping
+# every voxel (cuda.integrate=sweep, SLAMBench's formulation; the default culls), with --sync, then
+# opencl on NVIDIA's platform and openmp on the host's cores.
 stage_runs() {
   have_data || return 0
   # SLAMPERF_GPU_ICP_MODES and SLAMPERF_GPU_RATIOS narrow the runs when device time is short.
@@ -214,6 +217,7 @@ stage_runs() {
     for icp in ${SLAMPERF_GPU_ICP_MODES:-host device fused fused_graph persistent}; do
       run_fr1 cuda "$ratio" "cuda-$icp-r$ratio" --param cuda.icp=$icp
     done
+    run_fr1 cuda "$ratio" "cuda-sweep-r$ratio" --param cuda.integrate=sweep
     run_fr1 cuda "$ratio" "cuda-sync-r$ratio" --sync
     run_fr1 opencl "$ratio" "opencl-r$ratio"
     run_fr1 openmp "$ratio" "openmp-r$ratio"
@@ -221,17 +225,25 @@ stage_runs() {
 }
 
 # Bytes integrate and raycast move in DRAM, from the hardware counters (the card's clocks left as
-# they are: --clock-control none): launches 10 to 19 of the two kernels, frames 5 to 9 of 12.
+# they are: --clock-control none): launches 10 to 19 of the two kernels, frames 5 to 9 of 12. Once
+# per cuda.integrate mode (SLAMPERF_GPU_NCU_INTEGRATE narrows them): culled (integrateKernel, files
+# ncu-r<ratio>) and sweep (integrateSweepKernel, ncu-sweep-r<ratio>).
 stage_ncu() {
   have_data || return 0
   command -v ncu >/dev/null || { record ncu "MISSING ncu"; return 1; }
+  local integrate name kernel
   for ratio in 2 1; do
-    step "ncu-r$ratio" 240 "$results/ncu-r$ratio.csv" ncu --clock-control none --csv --kernel-name \
-      regex:'integrateKernel|raycastKernel' --launch-skip 10 --launch-count 10 \
-      --metrics dram__bytes_read.sum,dram__bytes_write.sum,gpu__time_duration.sum \
-      "$bin" run kfusion --backend cuda --dataset "tum:$tum" --frames 12 --param compute_size_ratio="$ratio" \
-      --param volume.size=4.8 --param integration_rate=1 --param rendering_rate=4 \
-      --param camera=517.3,516.5,318.6,255.3 --out "$results/runs/ncu-r$ratio" --quiet
+    for integrate in ${SLAMPERF_GPU_NCU_INTEGRATE:-culled sweep}; do
+      name=ncu-r$ratio kernel=integrateKernel
+      [ "$integrate" = sweep ] && name=ncu-sweep-r$ratio kernel=integrateSweepKernel
+      step "$name" 240 "$results/$name.csv" ncu --clock-control none --csv --kernel-name \
+        regex:"$kernel|raycastKernel" --launch-skip 10 --launch-count 10 \
+        --metrics dram__bytes_read.sum,dram__bytes_write.sum,gpu__time_duration.sum \
+        "$bin" run kfusion --backend cuda --dataset "tum:$tum" --frames 12 --param compute_size_ratio="$ratio" \
+        --param volume.size=4.8 --param integration_rate=1 --param rendering_rate=4 \
+        --param camera=517.3,516.5,318.6,255.3 --param cuda.integrate="$integrate" --out "$results/runs/$name" \
+        --quiet
+    done
   done
 }
 
@@ -320,8 +332,8 @@ for path in sorted(glob.glob(os.path.join(results, "runs", "*", "summary.json"))
         return sum((j.get("kernels", {}).get(k, {}).get("total_ms") or 0) for k in ks) / frames
     print(f"  {name:20} " + " ".join(f"{per_frame(ks):8.4f}" for _, ks in columns))
 
-for ratio in ("2", "1"):
-    path = os.path.join(results, f"ncu-r{ratio}.csv")
+for ratio, mode in [(r, m) for r in ("2", "1") for m in ("culled", "sweep")]:
+    path = os.path.join(results, f"ncu-r{ratio}.csv" if mode == "culled" else f"ncu-{mode}-r{ratio}.csv")
     if not os.path.exists(path):
         continue
     rows = [r for r in csv.reader(l for l in open(path, errors="replace") if l.startswith('"'))]
@@ -342,7 +354,7 @@ for ratio in ("2", "1"):
         k = "integrate" if "integrate" in r[kname] else "raycast"
         v = float(r[mvalue].replace(",", "")) * scale.get(r[munit], 1)
         per.setdefault(k, {}).setdefault(r[iid], {})[r[mname]] = v
-    print(f"\n==== DRAM traffic from ncu, ratio {ratio} (mean over profiled launches)")
+    print(f"\n==== DRAM traffic from ncu, ratio {ratio}, cuda.integrate={mode} (mean over profiled launches)")
     for k, launches in per.items():
         n = len(launches)
         rd = sum(l.get("dram__bytes_read.sum", 0) for l in launches.values()) / n
