@@ -37,7 +37,8 @@
 #   scripts/gpu/run.sh --pack-data [SOURCE [DEST [FRAMES]]]   # ../shared/data ./shared-data 110
 #
 # Environment: JOBS (build/test parallelism, default: all cores), SLAMPERF_GPU_BUILD (build folder,
-# default build/gpu).
+# default build/gpu), SLAMPERF_GPU_TARGETS (build only these), SLAMPERF_GPU_ICP_MODES and
+# SLAMPERF_GPU_RATIOS (narrow the runs), SANITIZE_TOOLS, SLAMPERF_GPU_NCU_INTEGRATE.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 root=$(pwd)
@@ -151,7 +152,10 @@ stage_build() {
     -DSLAMPERF_WITH_OPENCV=OFF -DSLAMPERF_WITH_GLFW=OFF -DSLAMPERF_WITH_OPENCL=AUTO \
     -DSLAMPERF_CUDA_VERBOSE=ON || return 1
   grep -A12 'slamperf .* (Release)' "$results/configure.log"
-  step build 420 "$results/build.log" cmake --build "$build" -j"$jobs" || return 1
+  # SLAMPERF_GPU_TARGETS builds only those targets (e.g. "slamperf slamperf_tests" when device time
+  # is short: the benchmarks are the slowest to compile).
+  step build 420 "$results/build.log" cmake --build "$build" -j"$jobs" \
+    ${SLAMPERF_GPU_TARGETS:+--target $SLAMPERF_GPU_TARGETS} || return 1
   # ptxas's resource report per kernel (registers, shared memory, stack, spills).
   grep -E "Compiling entry|Used [0-9]+ registers|stack frame" "$results/build.log" >"$results/ptxas.txt"
   "$bin" list >"$results/list.txt" 2>&1
