@@ -120,7 +120,8 @@ tests=$build/tests/slamperf_tests
 benchbin=$build/bench/slamperf_bench
 # The CUDA tests (kernel by kernel against cpp, and test_cuda.cpp), less the 100-frame run, which
 # the sanitizers would make slow.
-cuda_tests='Cuda*:*KFusionBackendTest.*/cuda:-CudaPipeline.SyntheticRoom*'
+# SLAMPERF_GPU_SANITIZE_FILTER narrows them for the sanitizers (a gtest filter).
+cuda_tests=${SLAMPERF_GPU_SANITIZE_FILTER:-'Cuda*:*KFusionBackendTest.*/cuda:-CudaPipeline.SyntheticRoom*'}
 
 # ---- stages -------------------------------------------------------------------------------------------
 
