@@ -64,7 +64,7 @@ std::vector<ParamSpec> backendParamSpecs() {
        "GPU backends: the device, by index or a substring of its name (empty: the first GPU, else the first)"},
       {"cuda.fmad", ParamType::boolean, "false", 0, 0,
        "CUDA: let nvcc fuse multiply-adds (faster, no longer bit-identical to cpp)"},
-      {"cuda.icp", ParamType::choice, "graph", 0, 0,
+      {"cuda.icp", ParamType::choice, "persistent", 0, 0,
        "CUDA: where the ICP runs: host (solve on the host each iteration), device (solve on the GPU), "
        "graph (device, replayed as a CUDA graph), fused, fused_graph (track+reduce+solve in one kernel), "
        "persistent (the frame's whole ICP in one kernel)",

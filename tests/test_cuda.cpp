@@ -61,7 +61,7 @@ ParamSet allParams() {
   return ParamSet(specs);
 }
 
-std::unique_ptr<Kernels> cudaKernels(bool fused = false, cuda::IcpMode icp = cuda::IcpMode::graph) {
+std::unique_ptr<Kernels> cudaKernels(bool fused = false, cuda::IcpMode icp = cuda::Options{}.icp) {
   return cuda::makeKFusionKernels({"", fused, icp});
 }
 
@@ -313,7 +313,7 @@ void expectSweepMatchesCppAndCulled(const kfusion::VolumeGeometry& g, const std:
                                     const Camera& camera, const std::vector<std::vector<float>>& depths,
                                     const std::vector<Eigen::Isometry3d>& poses, float mu, float maxWeight) {
   const auto cpp = makeKFusionKernels("cpp", allParams()), culled = cudaKernels(),
-             sweep = cuda::makeKFusionKernels({"", false, cuda::IcpMode::graph, cuda::IntegrateMode::sweep});
+             sweep = cuda::makeKFusionKernels({"", false, cuda::Options{}.icp, cuda::IntegrateMode::sweep});
   Kernels* kernels[3] = {cpp.get(), culled.get(), sweep.get()};
   const char* names[3] = {"cpp", "cuda culled", "cuda sweep"};
   kfusion::DeviceVolume volumes[3];

@@ -484,7 +484,9 @@ __global__ void __launch_bounds__(kSweepWarps * 32)
       const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
                                  __shfl_sync(all, row.xStep.z, r));
       if (!inside || firstRow + r >= rows) continue;  // after the shuffles, which every lane joins
-      const short2 updated = kfusion::tsdfUpdated(old[r], base + xStep * float(x), depth, K, mu, maxWeight);
+      const float3 position = base + xStep * float(x);
+      if (kfusion::projectsOutside(position, K, depth.size)) continue;  // unchanged, by a cheap test
+      const short2 updated = kfusion::tsdfUpdated(old[r], position, depth, K, mu, maxWeight);
       if (updated.x != old[r].x || updated.y != old[r].y) v.data[(firstRow + r) * v.size.x + x] = updated;
     }
   }

@@ -37,7 +37,7 @@ inline constexpr const char* kIntegrateModeNames[] = {"culled", "sweep"};
 struct Options {
   std::string device;             // as the `device` parameter: empty, an index, or part of a name
   bool fusedMultiplyAdd = false;  // the kernels built with nvcc's FMA contraction (else -fmad=false)
-  IcpMode icp = IcpMode::graph;
+  IcpMode icp = IcpMode::persistent;  // the fastest on an H100 at both ratios (docs/PERFORMANCE.md)
   IntegrateMode integrate = IntegrateMode::culled;
 };
 

@@ -211,7 +211,7 @@ have_data() {
   return 1
 }
 
-# cuda in each place the ICP can run (cuda.icp; the default is graph), with integrate sweeping
+# cuda in each place the ICP can run (cuda.icp; the default is persistent), with integrate sweeping
 # every voxel (cuda.integrate=sweep, SLAMBench's formulation; the default culls), with --sync, then
 # opencl on NVIDIA's platform and openmp on the host's cores.
 stage_runs() {
@@ -219,7 +219,7 @@ stage_runs() {
   # SLAMPERF_GPU_ICP_MODES and SLAMPERF_GPU_RATIOS narrow the runs when device time is short.
   for ratio in ${SLAMPERF_GPU_RATIOS:-2 1}; do
     run_fr1 cuda "$ratio" "cuda-r$ratio"
-    for icp in ${SLAMPERF_GPU_ICP_MODES:-host device fused fused_graph persistent}; do
+    for icp in ${SLAMPERF_GPU_ICP_MODES:-host device graph fused fused_graph}; do
       run_fr1 cuda "$ratio" "cuda-$icp-r$ratio" --param cuda.icp=$icp
     done
     run_fr1 cuda "$ratio" "cuda-sweep-r$ratio" --param cuda.integrate=sweep
