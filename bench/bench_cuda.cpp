@@ -7,6 +7,9 @@
 //                                   integration every frame, rendering every 4th), one iteration =
 //                                   the whole sequence; fps of the computation (preprocessing through
 //                                   raycast, as `slamperf run` counts it) and of the host wall clock
+//   cuda/acquire/<data>/chunks<n>   acquire alone over the sequence's frames (as the pipeline calls it,
+//                                   host copy into pinned memory and DMA in n pieces): its event time
+//                                   and the host wall time until the upload has landed
 //   cuda/volume/<data>/r<ratio>/<variant>
 //                                   integrate and raycast on the sequence's last frame and volume:
 //                                   time, the bytes integrate moves, bandwidth against cuda/copy;
@@ -17,7 +20,8 @@
 // parameter: host (track, reduce, 32 floats to the host, solve there, every iteration), device
 // (track; reduce + solve in the reduction's last block: no host round trip inside the frame),
 // graph (device, captured once as a CUDA graph and replayed every frame), fused (one kernel per
-// iteration: track, reduce and solve), fused_graph. Every mode runs kfusion::Pipeline.
+// iteration: track, reduce and solve), fused_graph, persistent (the default: the frame's whole ICP
+// in one cooperative kernel). Every mode runs kfusion::Pipeline.
 // <kernels> is exact (-fmad=false, the default) or fma (nvcc's contraction).
 // <data> is synthetic (synthetic:room, kinect noise, 2 m volume) or fr1_rpy (tum:$SLAMPERF_DATA/tum/
 // fr1_rpy_250, 4.8 m volume, camera 517.3,516.5,318.6,255.3), first 100 frames.
@@ -191,6 +195,48 @@ void addFrameTimes(const std::vector<double>& ms, FramesResult& r) {
   }
   r.computationMs.push_back(computation);
   r.trackingMs.push_back(tracking);
+}
+
+// ---- the upload -------------------------------------------------------------------------------------
+
+// acquire of every frame in turn, five passes (the first a warm-up), each timed by the pipeline's
+// event pair and by the host clock from the call until the stream is idle.
+void benchAcquire(benchmark::State& state, const std::string& data, int chunks) {
+  const Sequence& s = sequence(data);
+  if (s.depth.empty()) {
+    state.SkipWithError("no frames");
+    return;
+  }
+  Options options;
+  options.uploadChunks = chunks;
+  const auto kernels = makeKFusionKernels(options);
+  const auto& context = dynamic_cast<CudaKFusionKernels&>(*kernels).context();
+  const auto timer = kernels->device().makeTimer(kfusion::kKernelCount, TimingMode::events);
+  DeviceImage<uint16_t> raw(kernels->device(), s.size);
+  std::vector<double> eventMs, wallMs, ms;
+  std::vector<int> calls;
+  for (auto _ : state) {
+    for (int pass = 0; pass < 5; ++pass)
+      for (const std::vector<uint16_t>& frame : s.depth) {
+        const auto start = Clock::now();
+        timer->begin(kfusion::kAcquire);
+        kernels->acquire(raw, frame.data());
+        timer->end(kfusion::kAcquire);
+        context->synchronize("bench");
+        const double wall = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+        timer->collect(ms, calls);
+        if (pass == 0) continue;
+        eventMs.push_back(ms[kfusion::kAcquire]);
+        wallMs.push_back(wall);
+      }
+    state.SetIterationTime(std::accumulate(eventMs.begin(), eventMs.end(), 0.0) * 1e-3);
+  }
+  const double bytes = double(s.size.x) * s.size.y * sizeof(uint16_t);
+  state.counters["acquire_ms"] = mean(eventMs);
+  state.counters["acquire_median_ms"] = median(eventMs);
+  state.counters["wall_ms"] = mean(wallMs);
+  state.counters["wall_median_ms"] = median(wallMs);
+  state.counters["GB_per_second"] = bytes / (median(eventMs) * 1e-3) * 1e-9;
 }
 
 // integrate and raycast on the last frame: the median of 20 runs each, integrate from the same
@@ -389,6 +435,10 @@ const bool registered = [] {
   add("cuda/copy", benchCopy);
   std::vector<std::string> datasets = {"synthetic"};
   if (std::filesystem::exists(dataFolder() + "/tum/fr1_rpy_250/depth.txt")) datasets.push_back("fr1_rpy");
+  for (const std::string& data : datasets)
+    for (int chunks : {1, 2, 4, 8})
+      add(fmt::format("cuda/acquire/{}/chunks{}", data, chunks),
+          [=](benchmark::State& s) { benchAcquire(s, data, chunks); });
   for (const std::string& data : datasets)
     for (int ratio : {2, 1}) {
       // The culled integrate in both arithmetics, and the full sweep (exact).

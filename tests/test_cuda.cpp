@@ -209,6 +209,35 @@ TEST(CudaKernels, ArgumentsThatWouldReachOutsideAnImageAreErrors) {
   EXPECT_EQ(k->reduce(rows, {0, 0})[28], 0.0f);
 }
 
+// acquire uploads in cuda::Options::uploadChunks pieces: any count gives the frame byte for byte,
+// also when the pieces do not divide the image; fewer than one is an error naming acquire.
+TEST(CudaKernels, AcquireGivesTheFrameInAnyNumberOfChunks) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  Rng rng(testSeed());
+  const uint2 size{641, 479};
+  for (int chunks : {1, 2, 3, 4, 7}) {
+    SCOPED_TRACE(fmt::format("{} chunks", chunks));
+    cuda::Options options;
+    options.uploadChunks = chunks;
+    const auto k = cuda::makeKFusionKernels(options);
+    DeviceImage<uint16_t> raw(k->device(), size);
+    for (int frame = 0; frame < 3; ++frame) {  // the staging buffer is reused
+      std::vector<uint16_t> depth(size_t(size.x) * size.y);
+      for (uint16_t& d : depth) d = uint16_t(uniformInt(rng, 0, 65535));
+      k->acquire(raw, depth.data());
+      EXPECT_EQ(raw.download(), depth);
+    }
+  }
+  cuda::Options none;
+  none.uploadChunks = 0;
+  try {
+    cuda::makeKFusionKernels(none);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("acquire"), std::string::npos) << e.what();
+  }
+}
+
 // ---- the reduction -----------------------------------------------------------------------------------
 
 TEST(CudaKernels, ReductionIsTheSameEveryRunAndMatchesCppOnLargeImages) {

@@ -47,9 +47,9 @@ bool within(uint2 inner, uint2 outer) { return inner.x <= outer.x && inner.y <= 
 
 }  // namespace
 
-CudaKFusionKernels::CudaKFusionKernels(int device, const KernelTable& table, IcpMode icp,
-                                       IntegrateMode integrate)
-    : context_(std::make_shared<Context>(device)), table_(table), icp_(icp), integrate_(integrate) {
+CudaKFusionKernels::CudaKFusionKernels(int device, const KernelTable& table, const Options& options)
+    : context_(std::make_shared<Context>(device)), table_(table), options_(options) {
+  require(options.uploadChunks >= 1, "acquire", "{} upload chunks (must be at least 1)", options.uploadChunks);
   const rt::DeviceProperties& p = context_->properties();
   try {
     rt::checkLaunch(table.probe(),
@@ -86,8 +86,8 @@ void CudaKFusionKernels::acquire(DeviceImage<uint16_t>& out, const uint16_t* hos
   if (staging_.bytes() < bytes) staging_ = PinnedMemory(context_, bytes, "acquire");
   // In chunks, so that each chunk's DMA overlaps the host's copy of the next (at 640x480 the two
   // took about as long as each other, one after the other: some 90 us on an H100 machine).
-  constexpr size_t kChunks = 4;
-  const size_t chunk = (bytes + kChunks - 1) / kChunks;
+  const size_t chunks = size_t(options_.uploadChunks);
+  const size_t chunk = (bytes + chunks - 1) / chunks;
   auto* staged = static_cast<unsigned char*>(staging_.get());
   const auto* source = reinterpret_cast<const unsigned char*>(hostDepthMm);
   for (size_t offset = 0; offset < bytes; offset += chunk) {
@@ -192,7 +192,7 @@ void CudaKFusionKernels::integrate(DeviceVolume& volume, const DeviceImage<float
   const rt::Stream stream = context_->stream();
   const kfusion::VolumeView v = deviceView(volume);
   const Matrix4 invTrack4 = plainMatrix(invTrack), K4 = plainMatrix(K);
-  rt::checkLaunch(integrate_ == IntegrateMode::sweep
+  rt::checkLaunch(options_.integrate == IntegrateMode::sweep
                       ? table_.integrateSweep(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight)
                       : table_.integrate(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight, scratch_),
                   "integrate");
@@ -232,11 +232,12 @@ void CudaKFusionKernels::renderVolume(DeviceImage<uchar4>& out, const DeviceVolu
 }
 
 std::unique_ptr<kfusion::FrameTracker> CudaKFusionKernels::makeFrameTracker(const kfusion::IcpProblem& problem) {
-  if (icp_ == IcpMode::host) return nullptr;
-  const IcpLaunch launch = icp_ == IcpMode::persistent                          ? IcpLaunch::persistent
-                           : icp_ == IcpMode::fused || icp_ == IcpMode::fusedGraph ? IcpLaunch::fused
+  const IcpMode icp = options_.icp;
+  if (icp == IcpMode::host) return nullptr;
+  const IcpLaunch launch = icp == IcpMode::persistent                         ? IcpLaunch::persistent
+                           : icp == IcpMode::fused || icp == IcpMode::fusedGraph ? IcpLaunch::fused
                                                                                    : IcpLaunch::trackThenReduce;
-  const bool graph = icp_ == IcpMode::graph || icp_ == IcpMode::fusedGraph;
+  const bool graph = icp == IcpMode::graph || icp == IcpMode::fusedGraph;
   return std::make_unique<DeviceIcp>(*this, problem, IcpOptions{launch, graph});
 }
 
@@ -244,8 +245,8 @@ std::unique_ptr<kfusion::FrameTracker> CudaKFusionKernels::makeFrameTracker(cons
 
 std::unique_ptr<kfusion::Kernels> makeKFusionKernels(const Options& options) {
   const int device = selectDevice(options.device);
-  return std::make_unique<CudaKFusionKernels>(
-      device, options.fusedMultiplyAdd ? fusedKernels() : exactKernels(), options.icp, options.integrate);
+  return std::make_unique<CudaKFusionKernels>(device, options.fusedMultiplyAdd ? fusedKernels() : exactKernels(),
+                                              options);
 }
 
 namespace {

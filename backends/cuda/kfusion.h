@@ -39,6 +39,9 @@ struct Options {
   bool fusedMultiplyAdd = false;  // the kernels built with nvcc's FMA contraction (else -fmad=false)
   IcpMode icp = IcpMode::persistent;  // the fastest on an H100 at both ratios (docs/PERFORMANCE.md)
   IntegrateMode integrate = IntegrateMode::culled;
+  // acquire's host copy into pinned memory and its DMA, in this many pieces, each piece's DMA
+  // overlapping the next one's copy (bench_cuda's cuda/acquire/<chunks> compares counts).
+  int uploadChunks = 4;
 };
 
 // Throws slamperf::Error when there is no device or none matches `device` (listing the devices).

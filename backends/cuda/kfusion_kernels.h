@@ -16,8 +16,8 @@ namespace slamperf::cuda {
 
 class CudaKFusionKernels final : public kfusion::Kernels {
  public:
-  CudaKFusionKernels(int device, const KernelTable& table, IcpMode icp = IcpMode::host,
-                     IntegrateMode integrate = IntegrateMode::culled);
+  // options.device and options.fusedMultiplyAdd have chosen `device` and `table`.
+  CudaKFusionKernels(int device, const KernelTable& table, const Options& options);
   ~CudaKFusionKernels() override;
 
   Device& device() override { return *device_; }
@@ -54,8 +54,7 @@ class CudaKFusionKernels final : public kfusion::Kernels {
  private:
   std::shared_ptr<const Context> context_;
   const KernelTable& table_;
-  IcpMode icp_;
-  IntegrateMode integrate_;
+  Options options_;
   std::unique_ptr<CudaDevice> device_;
   DeviceMemory partials_, ticket_, result_, deepest_;
   ReduceScratch scratch_{};
