@@ -151,7 +151,8 @@ DeviceIcp::DeviceIcp(kfusion::Kernels& kernels, const kfusion::IcpProblem& probl
       f.iterations[l] = impl_->iterations[size_t(l)];
     }
     const uint2 finest = problem.levels[0].track->size();
-    rt::checkLaunch(cuda.table().icpFrameBlocks(finest.x * finest.y, f.blocks), "the frame's ICP (persistent)");
+    rt::checkLaunch(cuda.table().icpFrameBlocks(finest.x * finest.y, f.blocks),
+                    "the frame's ICP (cuda.icp=persistent: a cooperative launch; cuda.icp=graph needs none)");
     impl_->framePartials =
         DeviceMemory(cuda.context(), 2 * sizeof(double) * f.blocks * kfusion::kReductionSize, "device ICP");
     f.partials = impl_->framePartials.as<double>();
