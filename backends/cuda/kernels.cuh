@@ -449,10 +449,11 @@ __global__ void __launch_bounds__(kIntegrateWarps * 32)
   }
 }
 
-// SLAMBench's formulation: every voxel of the volume, no frustum clip and no deepest-depth pass:
-// made to be bound by the volume's bytes (read each voxel, write the changed ones) where the culled
-// kernel is bound by latency. The voxels the culled kernel skips are those tsdfUpdated leaves as
-// they were, so the volume is the same bit for bit. Lane l sets up row l % kSweepRows of the
+// SLAMBench's formulation: every voxel of the volume read, no row clip and no deepest-depth pass,
+// to be bound by the volume's bytes (read each voxel, write the changed ones) where the culled
+// kernel is bound by latency; a voxel that projects outside the image skips the update's math, as
+// SLAMBench's loop does (measured: bound by that math even so, docs/GPU.md). The voxels either
+// kernel skips are those tsdfUpdated leaves as they were, so the volume is the same bit for bit. Lane l sets up row l % kSweepRows of the
 // group (every lane busy, one setup each instead of one per row), the warp shares them by shuffle;
 // positions are base + x * xStep as everywhere. Warp w of block (bx, by) takes the x range
 // [32 bx, 32 bx + 32) of row groups by * kSweepWarps + w, ... striding by the grid (gridDim.y is
