@@ -316,14 +316,23 @@ TEST(CudaKernels, FusedVariantStaysCloseToTheExactOne) {
 
 // ---- integrate's two formulations (cuda.integrate) --------------------------------------------------
 
-TEST(CudaIntegrateMode, TheParameterOffersTheModesCulledFirst) {
-  const ParamSet params = allParams();
+// The registry declares the cuda parameters without CUDA's headers, so it restates the modes'
+// names: they must be the enums' names, in order, with cuda::Options' defaults as the defaults.
+template <size_t N>
+void expectModeChoices(const ParamSet& params, const char* key, const char* const (&names)[N], int byDefault) {
+  SCOPED_TRACE(key);
   const auto spec = std::find_if(params.specs().begin(), params.specs().end(),
-                                 [](const ParamSpec& s) { return s.name == "cuda.integrate"; });
+                                 [&](const ParamSpec& s) { return s.name == key; });
   ASSERT_NE(spec, params.specs().end());
-  EXPECT_EQ(spec->choices, std::vector<std::string>(std::begin(cuda::kIntegrateModeNames),
-                                                    std::end(cuda::kIntegrateModeNames)));
-  EXPECT_EQ(params.choice("cuda.integrate"), cuda::kIntegrateModeNames[int(cuda::Options{}.integrate)]);
+  EXPECT_EQ(spec->choices, std::vector<std::string>(std::begin(names), std::end(names)));
+  EXPECT_EQ(params.choice(key), names[byDefault]);
+}
+
+TEST(CudaModes, TheParametersOfferTheEnumsModesWithTheOptionsDefaults) {
+  const ParamSet params = allParams();
+  expectModeChoices(params, "cuda.icp", cuda::kIcpModeNames, int(cuda::Options{}.icp));
+  expectModeChoices(params, "cuda.integrate", cuda::kIntegrateModeNames, int(cuda::Options{}.integrate));
+  EXPECT_EQ(params.choice("cuda.icp"), "persistent");
   EXPECT_EQ(params.choice("cuda.integrate"), "culled");
 }
 

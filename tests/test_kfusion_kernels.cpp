@@ -892,44 +892,6 @@ TEST_F(KFusionReference, TsdfUpdateOfOneVoxel) {
   EXPECT_EQ(voxel(thrice, 3, 3, 3).y, 2);
 }
 
-// projectsOutside lets the CUDA sweep skip a voxel's math: it must hold only where tsdfUpdated
-// leaves the voxel as it was. Points are drawn around the image's borders (pixel -3 to size + 3,
-// where rounding could matter), behind and just in front of the camera, against a depth image
-// with every sample valid, so that every point inside the image would change.
-TEST(KFusionMath, ProjectsOutsideOnlyWhereTsdfUpdatedChangesNothing) {
-  const uint64_t seed = testSeed();
-  Rng rng(seed);
-  SCOPED_TRACE(fmt::format("seed {}", seed));
-  const Camera camera = randomCamera(rng, {unsigned(uniformInt(rng, 8, 700)), unsigned(uniformInt(rng, 8, 500))});
-  std::vector<float> depth(size_t(camera.size.x) * camera.size.y);
-  for (float& d : depth) d = float(uniform(rng, 0.5, 5.0));
-  const ImageView<const float> image{depth.data(), camera.size};
-  const Mat4 K = cameraMatrix(camera.k);
-  const short2 voxel{16383, 3};
-  int outside = 0, inside = 0;
-  for (int i = 0; i < 200000; ++i) {
-    const float z = i % 10 == 0 ? float(uniform(rng, -0.01, 0.001)) : float(uniform(rng, 0.3, 5.0));
-    const int edge = uniformInt(rng, 0, 3);  // near which border
-    const double along = uniform(rng, -3, (edge < 2 ? camera.size.y : camera.size.x) + 3.0);
-    const double across = uniform(rng, -3, 3);
-    const double px = edge == 0 ? across : edge == 1 ? camera.size.x - 1 + across : along;
-    const double py = edge == 2 ? across : edge == 3 ? camera.size.y - 1 + across : along;
-    // The point whose centre projects onto pixel (px, py) (tsdfUpdated rounds u = x / z + 0.5).
-    const float3 pos =
-        make3(float((px - camera.k.cx) / camera.k.fx * z), float((py - camera.k.cy) / camera.k.fy * z), z);
-    const short2 updated = tsdfUpdated(voxel, pos, image, K, 0.1f, 100);
-    const bool unchanged = updated.x == voxel.x && updated.y == voxel.y;
-    if (projectsOutside(pos, K, camera.size)) {
-      ++outside;
-      ASSERT_TRUE(unchanged) << "pixel (" << px << ", " << py << ") at z " << z;
-    } else {
-      inside += !unchanged;
-    }
-  }
-  EXPECT_GT(outside, 20000) << "the test should reach well outside the image";
-  EXPECT_GT(inside, 20000) << "and inside it";
-}
-
 TEST_F(KFusionReference, RaycastHitsIntegratedPlane) {
   // A camera turned 0.2 rad about y sees a plane fronto-parallel to it at 0.5 m, through the
   // centre of a 64^3, 1 m volume. The centre pixel (32, 24) looks along the optical axis.

@@ -31,9 +31,9 @@ constexpr int kIntegrateRowsPerWarp = 8;
 constexpr int kIntegrateBatch = 4;  // voxels per lane loaded before the first is updated
 // integrate, sweep (every voxel): a warp is 32 consecutive voxels of kSweepRows consecutive rows,
 // each lane the same x in every row, all loaded before the first is updated; kSweepWarps warps a
-// block, each on its own group of rows. 8 rows: ptxas gives the kernel 61 registers (4 rows: 52),
-// either way 4 blocks an SM, so 8 loads a lane in flight, 32 KB an SM, cost no occupancy; the
-// H100's bandwidth times its DRAM latency is about 18 KB an SM.
+// block, each on its own group of rows. 8 rows: ptxas gives the kernel 73 registers (sm_90), so 3
+// blocks an SM with 8 loads a lane in flight, 24 KB an SM, above the H100's bandwidth times its
+// DRAM latency (about 18 KB an SM); capping it at 64 registers for a fourth block spills.
 constexpr int kSweepWarps = 8;
 constexpr int kSweepRows = 8;
 
@@ -449,12 +449,12 @@ __global__ void __launch_bounds__(kIntegrateWarps * 32)
   }
 }
 
-// SLAMBench's formulation: every voxel of the volume read, no row clip and no deepest-depth pass,
-// to be bound by the volume's bytes (read each voxel, write the changed ones) where the culled
-// kernel is bound by latency; a voxel that projects outside the image skips the update's math, as
-// SLAMBench's loop does (measured: bound by that math even so, docs/GPU.md). The voxels either
-// kernel skips are those tsdfUpdated leaves as they were, so the volume is the same bit for bit. Lane l sets up row l % kSweepRows of the
-// group (every lane busy, one setup each instead of one per row), the warp shares them by shuffle;
+// SLAMBench's formulation: every voxel of the volume read and no deepest-depth pass, to be bound
+// by the volume's bytes (read each voxel, write the changed ones) where the culled kernel is bound
+// by latency. A voxel outside its row's part in the image (rowInFrustum, without the depth clip)
+// skips the update's math, as SLAMBench's loop skips voxels that project outside the image; those
+// are voxels tsdfUpdated leaves as they were, so the volume is the same bit for bit. Lane l sets
+// up row l % kSweepRows of the group (every lane busy), the warp shares the rows by shuffle;
 // positions are base + x * xStep as everywhere. Warp w of block (bx, by) takes the x range
 // [32 bx, 32 bx + 32) of row groups by * kSweepWarps + w, ... striding by the grid (gridDim.y is
 // capped at 65535, so any volume is covered).
@@ -472,6 +472,8 @@ __global__ void __launch_bounds__(kSweepWarps * 32)
     // The last group may be short: its lanes past the last row set up the last row, unused.
     const unsigned mine = min(firstRow + lane % R, rows - 1);
     const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, mine % v.size.y, mine / v.size.y);
+    int rowFirst, rowLast;
+    kfusion::rowInFrustum(row, K, depth.size, int(v.size.x), rowFirst, rowLast);
     // All R loads first; positions only afterwards, one row at a time (fewer registers live while
     // the loads are in flight). CudaKFusionKernels::integrate: voxel indices fit 32 bits.
     short2 old[R];
@@ -484,10 +486,10 @@ __global__ void __launch_bounds__(kSweepWarps * 32)
                                 __shfl_sync(all, row.base.z, r));
       const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
                                  __shfl_sync(all, row.xStep.z, r));
-      if (!inside || firstRow + r >= rows) continue;  // after the shuffles, which every lane joins
-      const float3 position = base + xStep * float(x);
-      if (kfusion::projectsOutside(position, K, depth.size)) continue;  // unchanged, by a cheap test
-      const short2 updated = kfusion::tsdfUpdated(old[r], position, depth, K, mu, maxWeight);
+      const int first = __shfl_sync(all, rowFirst, r), last = __shfl_sync(all, rowLast, r);
+      // After the shuffles, which every lane joins.
+      if (!inside || firstRow + r >= rows || int(x) < first || int(x) >= last) continue;
+      const short2 updated = kfusion::tsdfUpdated(old[r], base + xStep * float(x), depth, K, mu, maxWeight);
       if (updated.x != old[r].x || updated.y != old[r].y) v.data[(firstRow + r) * v.size.x + x] = updated;
     }
   }

@@ -40,7 +40,7 @@ struct Options {
   IcpMode icp = IcpMode::persistent;  // the fastest on an H100 at both ratios (docs/PERFORMANCE.md)
   IntegrateMode integrate = IntegrateMode::culled;
   // acquire's host copy into pinned memory and its DMA, in this many pieces, each piece's DMA
-  // overlapping the next one's copy (bench_cuda's cuda/acquire/<chunks> compares counts).
+  // overlapping the next one's copy (bench_cuda's cuda/acquire/<data>/chunks<n> compares counts).
   int uploadChunks = 4;
 };
 

@@ -301,18 +301,6 @@ SLAMPERF_HD short2 tsdfUpdated(short2 voxel, float3 pos, ImageView<const float> 
   return {update ? fusedTsdf : voxel.x, update ? fusedWeight : voxel.y};
 }
 
-// True when tsdfUpdated certainly leaves a voxel at camera-frame position pos as it was because
-// its centre lies behind the camera or projects outside the image: tsdfUpdated's `inside` tests
-// with a pixel of margin and without its divisions (K's last row is (0, 0, 1), so cam.z = pos.z
-// > 0), so the margin covers the quotient's rounding. For a GPU sweep, whose warps then skip the
-// divisions and the square root of voxels outside the frustum, as SLAMBench's loop does.
-SLAMPERF_HD bool projectsOutside(float3 pos, const Mat4& K, uint2 depthSize) {
-  if (!(pos.z >= 0.0001f)) return true;
-  const float3 cam = rotate(K, pos);
-  return (cam.x < -1.5f * cam.z) | (cam.x > (depthSize.x - 0.5f) * cam.z) | (cam.y < -1.5f * cam.z) |
-         (cam.y > (depthSize.y - 0.5f) * cam.z);
-}
-
 // The x range [first, last) of a voxel row whose centres can project into the depth image and
 // lie no deeper than maxZ (a voxel deeper than the deepest sample + mu is never updated). Each
 // condition of tsdfUpdated's tests is linear in x, so this is exact up to rounding; one voxel of
