@@ -38,7 +38,8 @@
 #
 # Environment: JOBS (build/test parallelism, default: all cores), SLAMPERF_GPU_BUILD (build folder,
 # default build/gpu), SLAMPERF_GPU_TARGETS (build only these), SLAMPERF_GPU_ICP_MODES and
-# SLAMPERF_GPU_RATIOS (narrow the runs), SANITIZE_TOOLS, SLAMPERF_GPU_NCU_INTEGRATE.
+# SLAMPERF_GPU_RATIOS (narrow the runs), SANITIZE_TOOLS, SLAMPERF_GPU_SANITIZE_FILTER,
+# SLAMPERF_GPU_NCU_INTEGRATE.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 root=$(pwd)
