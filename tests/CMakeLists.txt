@@ -5,5 +5,11 @@ add_executable(slamperf_tests ${SLAMPERF_TEST_SOURCES})
 target_link_libraries(slamperf_tests PRIVATE slamperf_harness GTest::gtest GTest::gtest_main)
 target_compile_definitions(slamperf_tests PRIVATE SLAMPERF_BINARY="$<TARGET_FILE:slamperf>")
 add_dependencies(slamperf_tests slamperf)
-gtest_discover_tests(slamperf_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT
-                     "SLAMPERF_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+# Tests of what the timers measure run alone: on a GPU that other test processes share, the driver
+# time-slices the contexts, and an event on an idle stream is stamped when its context next runs
+# (a 2 ms host wait between two events once read 1.35 ms under ctest -j16).
+set(SLAMPERF_TIMING_TESTS "*Timing.*")
+gtest_discover_tests(slamperf_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-${SLAMPERF_TIMING_TESTS}"
+                     PROPERTIES ENVIRONMENT "SLAMPERF_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(slamperf_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "${SLAMPERF_TIMING_TESTS}"
+                     PROPERTIES ENVIRONMENT "SLAMPERF_DATA=${PROJECT_SOURCE_DIR}/../shared/data" RUN_SERIAL TRUE)

@@ -431,10 +431,11 @@ TEST(CudaIntegrateMode, SweepGivesCppsVolumeOnTheSyntheticScene) {
   expectSweepMatchesCppAndCulled(g, analyticTsdf(scene, g, 0.1), camera, depths, poses, 0.1f, 100);
 }
 
-// More row groups (4096 x 1040 rows, 8 a group) than 65535 blocks of 8 warps take: the sweep's
-// grid strides over the rest (z >= 1023). Rows of 1 voxel: a warp's lanes past x = 0 touch
-// nothing. The camera looks along +x at the slab's far end (high z), where the strided rows lie.
-TEST(CudaIntegrateMode, SweepCoversMoreRowsThanTheGridHasBlocks) {
+// More row groups (4096 x 1040 rows, 8 a group) than 65535 blocks of 8 warps, the limit of a
+// grid's y and z (the sweep's grid is one-dimensional: its x has room). Rows of 1 voxel: a warp's
+// lanes past x = 0 touch nothing. The camera looks along +x at the slab's far end (high z), the
+// rows past block 65535.
+TEST(CudaIntegrateMode, SweepCoversMoreRowGroupsThanAGridDimensionOf65535) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const uint64_t seed = testSeed();
   Rng rng(seed);

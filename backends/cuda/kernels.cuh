@@ -3,7 +3,10 @@
 // Included by kernels_exact.cu and kernels_fused.cu, which set SLAMPERF_CUDA_VARIANT (the namespace)
 // and SLAMPERF_CUDA_VARIANT_NAME, and are compiled with and without FMA contraction.
 #include <cooperative_groups.h>
+#include <cub/block/block_scan.cuh>
 #include <cuda_runtime.h>
+
+#include <numeric>
 
 #include "cuda/launch.h"
 #include "kfusion/math.h"
@@ -24,18 +27,16 @@ const dim3 kImageBlock(32, 8);
 // Ray kernels: a warp is a 16 x 2 tile, so its rays march through nearby voxels (cache reuse) and
 // take similar numbers of steps (less divergence).
 const dim3 kRayBlock(16, 8);
-// integrate: a warp takes 8 voxel rows (y, z): 8 lanes set them up (voxelRow, rowInFrustum: some
-// 300 instructions, as much as a row's voxels cost), then all 32 share the rows' voxels.
-constexpr int kIntegrateWarps = 8;
-constexpr int kIntegrateRowsPerWarp = 8;
-constexpr int kIntegrateBatch = 4;  // voxels per lane loaded before the first is updated
-// integrate, sweep (every voxel): a warp is 32 consecutive voxels of kSweepRows consecutive rows,
-// each lane the same x in every row, all loaded before the first is updated; kSweepWarps warps a
-// block, each on its own group of rows. 8 rows: ptxas gives the kernel 73 registers (sm_90), so 3
-// blocks an SM with 8 loads a lane in flight, 24 KB an SM, above the H100's bandwidth times its
-// DRAM latency (about 18 KB an SM); capping it at 64 registers for a fourth block spills.
+// integrate: a block takes kIntegrateThreads voxel rows (y, z), each thread sets one up (voxelRow,
+// rowInFrustum: some 300 instructions), then all share the rows' voxels, kIntegrateBatch at a time.
+constexpr int kIntegrateThreads = 256;
+constexpr int kIntegrateBatch = 8;
+// integrate, sweep (every voxel): a warp takes kSweepRows whole rows (one setup a row), reading
+// kSweepBatch voxels a lane at a time; kSweepWarps warps a block. In flight an SM: kSweepBatch
+// loads of every resident lane, to cover the H100's bandwidth times its DRAM latency (about 18 KB).
 constexpr int kSweepWarps = 8;
 constexpr int kSweepRows = 8;
+constexpr int kSweepBatch = 8;
 
 dim3 gridFor(uint2 size, dim3 block) {
   return dim3((size.x + block.x - 1) / block.x, (size.y + block.y - 1) / block.y);
@@ -385,112 +386,110 @@ __global__ void __launch_bounds__(kReduceThreads) deepestDepthKernel(ImageView<c
 
 // As the CPU loop: a row's voxel positions are voxelRow(y, z).base + x * xStep, and only the part
 // of the row that rowInFrustum admits (in the image, no deeper than the deepest sample + mu) is
-// visited. The warp's rows' parts, laid end to end, are its work: lane l takes items l, l + 32, ...,
-// kIntegrateBatch at a time (all loaded before the first is updated), so that short parts (most
-// are under 32 voxels) do not leave lanes idle and several rows' loads are in flight at once. A
-// voxel tsdfUpdated leaves as it was is not written back (the same memory, fewer bytes moved).
-__global__ void __launch_bounds__(kIntegrateWarps * 32)
+// visited. Parts differ a lot (most rows have none, rows through the far middle of the frustum
+// have hundreds), so the work is balanced over a block rather than a row or a warp: thread t of
+// block b sets up row (b * kIntegrateThreads + t) * rowStride mod rows, a stride coprime with
+// the row count near its golden section (every row once; each block's rows spread evenly over the
+// volume, so blocks get about the same number of voxels), the parts are laid end to end by a block
+// scan, and thread t takes voxels t, t + kIntegrateThreads, ..., kIntegrateBatch at a time, all
+// loaded before the first is updated. A voxel tsdfUpdated leaves as it was is not written back.
+__global__ void __launch_bounds__(kIntegrateThreads)
     integrateKernel(VolumeView v, ImageView<const float> depth, Mat4 invTrack, Mat4 K, float mu,
-                    float maxWeight, const float* deepest) {
-  constexpr unsigned all = 0xffffffffu;
-  constexpr int R = kIntegrateRowsPerWarp;
-  const unsigned lane = threadIdx.x % 32, rows = v.size.y * v.size.z;
-  const unsigned firstRow = (blockIdx.x * kIntegrateWarps + threadIdx.x / 32) * R;
-  if (firstRow >= rows) return;  // the whole warp
-  const float maxZ = __ldcg(deepest) + mu;
-  // Lane r < R sets up row firstRow + r.
-  kfusion::VoxelRow row{};
-  int first = 0, last = 0;
-  unsigned rowStart = 0;  // the row's first voxel (CudaKFusionKernels::integrate: indices fit 32 bits)
-  if (lane < R && firstRow + lane < rows) {
-    const unsigned r = firstRow + lane, y = r % v.size.y, z = r / v.size.y;
-    row = kfusion::voxelRow(v, invTrack, y, z);
-    kfusion::rowInFrustum(row, K, depth.size, int(v.size.x), first, last, maxZ);
-    rowStart = r * v.size.x;
+                    float maxWeight, const float* deepest, unsigned rowStride) {
+  constexpr unsigned T = kIntegrateThreads;
+  using Scan = cub::BlockScan<unsigned, T>;
+  __shared__ typename Scan::TempStorage scanStorage;
+  __shared__ unsigned partStart[T];  // where row t's part starts among the block's voxels
+  __shared__ unsigned rowStart[T];   // the index of row t's voxel x = 0
+  __shared__ int partFirstX[T];      // the x of the part's first voxel
+  __shared__ float3 rowBase[T], rowStep[T];
+  const unsigned t = threadIdx.x, rows = v.size.y * v.size.z, i = blockIdx.x * T + t;
+  unsigned length = 0;
+  rowStart[t] = 0, partFirstX[t] = 0;  // threads past the last row: an empty part
+  if (i < rows) {
+    const unsigned r = unsigned(uint64_t(i) * rowStride % rows), y = r % v.size.y, z = r / v.size.y;
+    const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, y, z);
+    int first, last;
+    kfusion::rowInFrustum(row, K, depth.size, int(v.size.x), first, last, __ldcg(deepest) + mu);
+    length = first < last ? unsigned(last - first) : 0;
+    rowStart[t] = r * v.size.x;  // CudaKFusionKernels::integrate: voxel indices fit 32 bits
+    partFirstX[t] = first;
+    rowBase[t] = row.base;
+    rowStep[t] = row.xStep;
   }
-  // ends[r]: the end of row r's part among the warp's items (an inclusive running sum).
-  int end = first < last ? last - first : 0;
-  for (int offset = 1; offset < R; offset *= 2) {
-    const int below = __shfl_up_sync(all, end, offset);
-    if (int(lane) >= offset) end += below;
-  }
-  int ends[R];
-#pragma unroll
-  for (int r = 0; r < R; ++r) ends[r] = __shfl_sync(all, end, r);
-  for (int i0 = 0; i0 < ends[R - 1]; i0 += 32 * kIntegrateBatch) {
+  unsigned total;
+  Scan(scanStorage).ExclusiveSum(length, partStart[t], total);
+  __syncthreads();
+  for (unsigned item0 = 0; item0 < total; item0 += T * kIntegrateBatch) {
     short2 old[kIntegrateBatch];
-    float3 position[kIntegrateBatch];
-    unsigned at[kIntegrateBatch];
-    bool valid[kIntegrateBatch];
+    unsigned part[kIntegrateBatch], x[kIntegrateBatch];
 #pragma unroll
     for (int k = 0; k < kIntegrateBatch; ++k) {
-      const int i = i0 + int(lane) + 32 * k;
-      int r = 0, start = 0;  // the item's row, and where that row's items start
+      const unsigned item = item0 + t + T * k;
+      // The last part starting at or before the item (empty parts share their start with the next
+      // one; the last of equal starts is the non-empty one).
+      unsigned lo = 0;
 #pragma unroll
-      for (int j = 0; j < R - 1; ++j)
-        if (i >= ends[j]) r = j + 1, start = ends[j];
-      // Every lane shuffles (the item may be past the end; then it is not used).
-      const float3 base = make3(__shfl_sync(all, row.base.x, r), __shfl_sync(all, row.base.y, r),
-                                __shfl_sync(all, row.base.z, r));
-      const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
-                                 __shfl_sync(all, row.xStep.z, r));
-      const int x = __shfl_sync(all, first, r) + (i - start);
-      at[k] = __shfl_sync(all, rowStart, r) + unsigned(x);
-      position[k] = base + xStep * float(x);
-      valid[k] = i < ends[R - 1];
-      old[k] = valid[k] ? v.data[at[k]] : kfusion::emptyVoxel();
+      for (unsigned step = T / 2; step > 0; step /= 2)
+        if (partStart[lo + step] <= item) lo += step;
+      part[k] = lo;
+      x[k] = item - partStart[lo] + unsigned(partFirstX[lo]);  // the voxel's x
+      old[k] = item < total ? v.data[rowStart[lo] + x[k]] : kfusion::emptyVoxel();
     }
 #pragma unroll
     for (int k = 0; k < kIntegrateBatch; ++k) {
-      if (!valid[k]) continue;
-      const short2 updated = kfusion::tsdfUpdated(old[k], position[k], depth, K, mu, maxWeight);
-      if (updated.x != old[k].x || updated.y != old[k].y) v.data[at[k]] = updated;
+      if (item0 + t + T * k >= total) continue;
+      const unsigned p = part[k];
+      const float3 position = rowBase[p] + rowStep[p] * float(x[k]);
+      const short2 updated = kfusion::tsdfUpdated(old[k], position, depth, K, mu, maxWeight);
+      if (updated.x != old[k].x || updated.y != old[k].y) v.data[rowStart[p] + x[k]] = updated;
     }
   }
 }
 
-// SLAMBench's formulation: every voxel of the volume read and no deepest-depth pass, to be bound
-// by the volume's bytes (read each voxel, write the changed ones) where the culled kernel is bound
-// by latency. A voxel outside its row's part in the image (rowInFrustum, without the depth clip)
-// skips the update's math, as SLAMBench's loop skips voxels that project outside the image; those
-// are voxels tsdfUpdated leaves as they were, so the volume is the same bit for bit. Lane l sets
-// up row l % kSweepRows of the group (every lane busy), the warp shares the rows by shuffle;
-// positions are base + x * xStep as everywhere. Warp w of block (bx, by) takes the x range
-// [32 bx, 32 bx + 32) of row groups by * kSweepWarps + w, ... striding by the grid (gridDim.y is
-// capped at 65535, so any volume is covered).
+// The full sweep: every voxel of the volume read, so that the kernel is bound by the volume's
+// bytes (read each voxel, write the changed ones) where the culled kernel is bound by latency; a
+// reference for how near the volume's streaming comes to the copy bandwidth. (SLAMBench's loop
+// visits every voxel too, but reads only those it updates.) A voxel outside its row's part
+// (rowInFrustum: outside the image, or deeper than the deepest sample + mu) is one tsdfUpdated
+// leaves as it was, so it skips the update's math and the volume is the same bit for bit. A warp
+// takes kSweepRows rows, whole: lane l sets up row l % kSweepRows (every lane busy, the setup paid
+// once a row), the warp shares it by shuffle and reads the row kSweepBatch voxels a lane at a
+// time, all loaded before the first is updated; positions are base + x * xStep as everywhere.
 __global__ void __launch_bounds__(kSweepWarps * 32)
     integrateSweepKernel(VolumeView v, ImageView<const float> depth, Mat4 invTrack, Mat4 K, float mu,
-                         float maxWeight) {
+                         float maxWeight, const float* deepest) {
   constexpr unsigned all = 0xffffffffu;
   constexpr int R = kSweepRows;
-  const unsigned lane = threadIdx.x, x = blockIdx.x * 32 + lane;
-  const unsigned rows = v.size.y * v.size.z, groups = (rows + R - 1) / R;
-  const bool inside = x < v.size.x;  // lanes past the row's end still shuffle, but touch no voxel
-  // The group index is the same for the whole warp (blockDim.x is 32): the shuffles are uniform.
-  for (unsigned g = blockIdx.y * kSweepWarps + threadIdx.y; g < groups; g += gridDim.y * kSweepWarps) {
-    const unsigned firstRow = g * R;
-    // The last group may be short: its lanes past the last row set up the last row, unused.
-    const unsigned mine = min(firstRow + lane % R, rows - 1);
-    const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, mine % v.size.y, mine / v.size.y);
-    int rowFirst, rowLast;
-    kfusion::rowInFrustum(row, K, depth.size, int(v.size.x), rowFirst, rowLast);
-    // All R loads first; positions only afterwards, one row at a time (fewer registers live while
-    // the loads are in flight). CudaKFusionKernels::integrate: voxel indices fit 32 bits.
-    short2 old[R];
+  const unsigned lane = threadIdx.x % 32, rows = v.size.y * v.size.z;
+  const unsigned firstRow = (blockIdx.x * kSweepWarps + threadIdx.x / 32) * R;
+  if (firstRow >= rows) return;  // the whole warp
+  // The last group may be short: its lanes past the last row set up the last row, unused.
+  const unsigned mine = min(firstRow + lane % R, rows - 1);
+  const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, mine % v.size.y, mine / v.size.y);
+  int rowFirst, rowLast;
+  kfusion::rowInFrustum(row, K, depth.size, int(v.size.x), rowFirst, rowLast, __ldcg(deepest) + mu);
+  for (int r = 0; r < R && firstRow + r < rows; ++r) {
+    const float3 base = make3(__shfl_sync(all, row.base.x, r), __shfl_sync(all, row.base.y, r),
+                              __shfl_sync(all, row.base.z, r));
+    const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
+                               __shfl_sync(all, row.xStep.z, r));
+    const int first = __shfl_sync(all, rowFirst, r), last = __shfl_sync(all, rowLast, r);
+    short2* voxels = v.data + (firstRow + r) * v.size.x;  // CudaKFusionKernels::integrate: 32-bit indices
+    for (unsigned x0 = 0; x0 < v.size.x; x0 += 32 * kSweepBatch) {
+      short2 old[kSweepBatch];
 #pragma unroll
-    for (int r = 0; r < R; ++r)
-      old[r] = inside && firstRow + r < rows ? v.data[(firstRow + r) * v.size.x + x] : kfusion::emptyVoxel();
+      for (int k = 0; k < kSweepBatch; ++k) {
+        const unsigned x = x0 + lane + 32 * k;
+        old[k] = x < v.size.x ? voxels[x] : kfusion::emptyVoxel();
+      }
 #pragma unroll
-    for (int r = 0; r < R; ++r) {
-      const float3 base = make3(__shfl_sync(all, row.base.x, r), __shfl_sync(all, row.base.y, r),
-                                __shfl_sync(all, row.base.z, r));
-      const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
-                                 __shfl_sync(all, row.xStep.z, r));
-      const int first = __shfl_sync(all, rowFirst, r), last = __shfl_sync(all, rowLast, r);
-      // After the shuffles, which every lane joins.
-      if (!inside || firstRow + r >= rows || int(x) < first || int(x) >= last) continue;
-      const short2 updated = kfusion::tsdfUpdated(old[r], base + xStep * float(x), depth, K, mu, maxWeight);
-      if (updated.x != old[r].x || updated.y != old[r].y) v.data[(firstRow + r) * v.size.x + x] = updated;
+      for (int k = 0; k < kSweepBatch; ++k) {
+        const int x = int(x0 + lane + 32 * k);
+        if (x < first || x >= last) continue;  // also every x past the row's end (last <= size.x)
+        const short2 updated = kfusion::tsdfUpdated(old[k], base + xStep * float(x), depth, K, mu, maxWeight);
+        if (updated.x != old[k].x || updated.y != old[k].y) voxels[x] = updated;
+      }
     }
   }
 }
@@ -652,30 +651,46 @@ LaunchResult launchInitVolume(rt::Stream s, VolumeView v) {
   return launched();
 }
 
+// A stride near the golden section of n and coprime with it: i -> i * stride mod n is a
+// permutation of [0, n) under which any run of consecutive i spreads evenly over [0, n).
+unsigned goldenStride(unsigned n) {
+  unsigned stride = unsigned(double(n) * 0.6180339887498949);
+  while (stride == 0 || std::gcd(stride, n) != 1) ++stride;  // ends by n - 1 (n = 1: 1)
+  return stride;
+}
+
+// An empty image changes no voxel (and tsdfUpdated would read its one clamped sample, out of bounds).
+bool integrateHasWork(VolumeView v, ImageView<const float> depth) {
+  return v.size.x > 0 && v.size.y > 0 && v.size.z > 0 && !empty(depth.size);
+}
+
+// integrate's first launch, for both kernels: the deepest depth sample into scratch.deepest.
+LaunchResult launchDeepestDepth(rt::Stream s, ImageView<const float> depth, const ReduceScratch& scratch) {
+  deepestDepthKernel<<<reduceBlocks(depth.size.x * depth.size.y, 4), kReduceThreads, 0, stream(s)>>>(depth,
+                                                                                                   scratch);
+  return launched();
+}
+
 LaunchResult launchIntegrate(rt::Stream s, VolumeView v, ImageView<const float> depth,
                              const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
                              const ReduceScratch& scratch) {
   const unsigned rows = v.size.y * v.size.z;
-  if (rows == 0 || v.size.x == 0) return 0;
-  deepestDepthKernel<<<reduceBlocks(depth.size.x * depth.size.y, 4), kReduceThreads, 0, stream(s)>>>(depth,
-                                                                                                   scratch);
-  if (const LaunchResult error = launched()) return error;
-  const unsigned warps = (rows + kIntegrateRowsPerWarp - 1) / kIntegrateRowsPerWarp;
-  integrateKernel<<<(warps + kIntegrateWarps - 1) / kIntegrateWarps, kIntegrateWarps * 32, 0, stream(s)>>>(
-      v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest);
+  if (!integrateHasWork(v, depth)) return 0;
+  if (const LaunchResult error = launchDeepestDepth(s, depth, scratch)) return error;
+  integrateKernel<<<(rows + kIntegrateThreads - 1) / kIntegrateThreads, kIntegrateThreads, 0, stream(s)>>>(
+      v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest, goldenStride(rows));
   return launched();
 }
 
 LaunchResult launchIntegrateSweep(rt::Stream s, VolumeView v, ImageView<const float> depth,
-                                  const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight) {
+                                  const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
+                                  const ReduceScratch& scratch) {
   const unsigned rows = v.size.y * v.size.z;
-  // An empty image changes no voxel (tsdfUpdated would read its one clamped sample, out of bounds).
-  if (rows == 0 || v.size.x == 0 || empty(depth.size)) return 0;
+  if (!integrateHasWork(v, depth)) return 0;
+  if (const LaunchResult error = launchDeepestDepth(s, depth, scratch)) return error;
   const unsigned groups = (rows + kSweepRows - 1) / kSweepRows;
-  const unsigned blocksY = (groups + kSweepWarps - 1) / kSweepWarps;
-  const dim3 grid((v.size.x + 31) / 32, blocksY < 65535 ? blocksY : 65535);
-  integrateSweepKernel<<<grid, dim3(32, kSweepWarps), 0, stream(s)>>>(v, depth, toMat4(invTrack), toMat4(K), mu,
-                                                                      maxWeight);
+  integrateSweepKernel<<<(groups + kSweepWarps - 1) / kSweepWarps, kSweepWarps * 32, 0, stream(s)>>>(
+      v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest);
   return launched();
 }
 

@@ -193,7 +193,7 @@ void CudaKFusionKernels::integrate(DeviceVolume& volume, const DeviceImage<float
   const kfusion::VolumeView v = deviceView(volume);
   const Matrix4 invTrack4 = plainMatrix(invTrack), K4 = plainMatrix(K);
   rt::checkLaunch(options_.integrate == IntegrateMode::sweep
-                      ? table_.integrateSweep(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight)
+                      ? table_.integrateSweep(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight, scratch_)
                       : table_.integrate(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight, scratch_),
                   "integrate");
 }

@@ -115,10 +115,11 @@ struct KernelTable {
   LaunchResult (*integrate)(rt::Stream, kfusion::VolumeView volume, ImageView<const float> depth,
                             const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
                             const ReduceScratch& scratch);
-  // integrate as SLAMBench formulates it: every voxel, no culling (and no scratch: no deepest-depth
-  // pass). The same volume as `integrate`, bit for bit.
+  // integrate as a full sweep: every voxel read (the math only where it can change one). The
+  // same volume as `integrate`, bit for bit.
   LaunchResult (*integrateSweep)(rt::Stream, kfusion::VolumeView volume, ImageView<const float> depth,
-                                 const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight);
+                                 const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
+                                 const ReduceScratch& scratch);
   LaunchResult (*raycast)(rt::Stream, ImageView<float3> vertex, ImageView<float3> normal,
                           kfusion::VolumeView volume, const Matrix4& view,
                           const kfusion::RaycastParams& params);

@@ -19,6 +19,9 @@
 #                        counters
 #             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
+#             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
+#                        builds the baseline, then the bench filter SLAMPERF_GPU_COMPARE_FILTER
+#                        and slamperf runs of cuda at ratios 2 and 1, each tree twice, alternating
 #             table      the summary
 #           One call may not run longer than the machine allows (10 minutes); each stage is limited
 #           to about 9. The build and the results stay in build/gpu and build/gpu-results while the
@@ -36,10 +39,15 @@
 #
 #   scripts/gpu/run.sh --pack-data [SOURCE [DEST [FRAMES]]]   # ../shared/data ./shared-data 110
 #
+# and, to measure a change against the commit before it in one call (stage compare), the baseline's
+# sources (git ignores build/; carry build/baseline-src too):
+#
+#   scripts/gpu/run.sh --pack-baseline [REV]                  # HEAD
+#
 # Environment: JOBS (build/test parallelism, default: all cores), SLAMPERF_GPU_BUILD (build folder,
 # default build/gpu), SLAMPERF_GPU_TARGETS (build only these), SLAMPERF_GPU_ICP_MODES and
 # SLAMPERF_GPU_RATIOS (narrow the runs), SANITIZE_TOOLS, SLAMPERF_GPU_SANITIZE_FILTER,
-# SLAMPERF_GPU_NCU_INTEGRATE.
+# SLAMPERF_GPU_NCU_INTEGRATE, SLAMPERF_GPU_COMPARE_FILTER.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 root=$(pwd)
@@ -63,11 +71,17 @@ pack_data() {
   echo "pack-data: carry '$dest' with the run (git ignores /shared-data/)"
 }
 
-if [ "${1:-}" = "--pack-data" ]; then
-  shift
-  pack_data "$@"
-  exit 0
-fi
+pack_baseline() {
+  local rev=${1:-HEAD} dest=build/baseline-src
+  rm -rf "$dest" && mkdir -p "$dest" && git archive "$rev" | tar -x -C "$dest" || exit 2
+  git rev-parse --short "$rev" >"$dest/.baseline-rev"
+  echo "pack-baseline: $(cat "$dest/.baseline-rev") in $dest ($(du -sh "$dest" | cut -f1)): carry it with the run"
+}
+
+case "${1:-}" in
+  --pack-data) shift && pack_data "$@" && exit 0 ;;
+  --pack-baseline) shift && pack_baseline "$@" && exit 0 ;;
+esac
 
 # ---- settings -------------------------------------------------------------------------------------------
 
@@ -148,11 +162,12 @@ stage_info() {
   if [ ! -e ../shared/data ] && [ -d "$data" ]; then mkdir -p ../shared && ln -s "$data" ../shared/data; fi
 }
 
+# The `gpu` preset's settings, without OpenCV and GLFW (not on that machine).
+configure_options=(-DCMAKE_BUILD_TYPE=Release -DSLAMPERF_WITH_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90
+  -DSLAMPERF_WITH_OPENCV=OFF -DSLAMPERF_WITH_GLFW=OFF -DSLAMPERF_WITH_OPENCL=AUTO -DSLAMPERF_CUDA_VERBOSE=ON)
+
 stage_build() {
-  step build-configure 120 "$results/configure.log" \
-    cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DSLAMPERF_WITH_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 \
-    -DSLAMPERF_WITH_OPENCV=OFF -DSLAMPERF_WITH_GLFW=OFF -DSLAMPERF_WITH_OPENCL=AUTO \
-    -DSLAMPERF_CUDA_VERBOSE=ON || return 1
+  step build-configure 120 "$results/configure.log" cmake -S . -B "$build" "${configure_options[@]}" || return 1
   grep -A12 'slamperf .* (Release)' "$results/configure.log"
   # SLAMPERF_GPU_TARGETS builds only those targets (e.g. "slamperf slamperf_tests" when device time
   # is short: the benchmarks are the slowest to compile).
@@ -267,6 +282,38 @@ stage_baselines() {
   return 0
 }
 
+# The working tree against build/baseline-src (--pack-baseline), both on this card in this call:
+# rounds of (working tree, baseline), so that a drift of the card shows as a difference between
+# rounds rather than between trees. Files compare-<tree>-<round>.json and runs/compare-<tree>-r<ratio>.
+stage_compare() {
+  local source=build/baseline-src baseline=$build-baseline
+  [ -f "$source/CMakeLists.txt" ] ||
+    { record compare "MISSING $source (make it with scripts/gpu/run.sh --pack-baseline REV)"; return 1; }
+  echo "baseline: $(cat "$source/.baseline-rev" 2>/dev/null || echo '(unknown revision)')"
+  step compare-configure 120 "$results/compare-configure.log" cmake -S "$source" -B "$baseline" \
+    "${configure_options[@]}" || return 1
+  step compare-build 420 "$results/compare-build.log" cmake --build "$baseline" -j"$jobs" \
+    --target slamperf slamperf_bench || return 1
+  local filter=${SLAMPERF_GPU_COMPARE_FILTER:-'^cuda/(volume/fr1_rpy/r[12]/(exact|sweep)/|frames/fr1_rpy/r[12]/persistent/exact)'}
+  local round tree tree_build ratio
+  for round in 1 2; do
+    for tree in work baseline; do
+      tree_build=$build && [ $tree = baseline ] && tree_build=$baseline
+      step "compare-$tree-$round" 240 "$results/compare-$tree-$round.log" "$tree_build/bench/slamperf_bench" \
+        --benchmark_filter="$filter" --benchmark_out="$results/compare-$tree-$round.json" \
+        --benchmark_out_format=json
+    done
+  done
+  have_data || return 0
+  for ratio in 2 1; do
+    for tree in work baseline; do
+      # run_fr1 runs $bin.
+      local bin=$build/harness/slamperf && [ $tree = baseline ] && bin=$baseline/harness/slamperf
+      run_fr1 cuda "$ratio" "compare-$tree-r$ratio"
+    done
+  done
+}
+
 stage_table() {
   python3 - "$results" <<'PY'
 import csv, glob, json, os, re, sys
@@ -371,6 +418,27 @@ for ratio, mode in [(r, m) for r in ("2", "1") for m in ("culled", "sweep")]:
         print(f"  {k:10} {n} launches: read {rd * 1e-6:7.1f} MB, written {wr * 1e-6:7.1f} MB, "
               f"{t * 1e3:7.3f} ms, {bw:7.1f} GB/s{frac}")
 
+# compare: each benchmark's headline figure, tree by tree and round by round.
+compare = {(tree, r): load(os.path.join(results, f"compare-{tree}-{r}.json"))
+           for tree in ("work", "baseline") for r in (1, 2)}
+if any(compare.values()):
+    def headline(b):
+        if "fps_computation" in b:
+            return f"{b['fps_computation']:.1f} fps"
+        if "integrate_ms" in b:
+            return f"{b['integrate_ms'] * 1e3:.1f}+{b.get('raycast_ms', 0) * 1e3:.1f} us"
+        return f"{b.get('real_time', 0):.3f} {b.get('time_unit', '')}"
+    figures = {}
+    for key, j in compare.items():
+        for b in (j or {}).get("benchmarks", []):
+            if not b.get("error_occurred"):
+                figures.setdefault(b["name"].split("/iterations:")[0], {})[key] = headline(b)
+    print("\n==== compare: working tree against the baseline (fps of the computation; integrate+raycast)")
+    keys = [("work", 1), ("baseline", 1), ("work", 2), ("baseline", 2)]
+    print(f"  {'benchmark':44} " + " ".join(f"{t + ' ' + str(r):>16}" for t, r in keys))
+    for name, by in figures.items():
+        print(f"  {name:44} " + " ".join(f"{by.get(k, '-'):>16}" for k in keys))
+
 if bench:
     print(f"\n==== bench_cuda (events; copy bandwidth {copy or 0:.0f} GB/s read+written)")
     print(f"  {'benchmark':44} {'fps comp':>9} {'fps wall':>9} {'track ms':>8} {'1st ms':>7} "
@@ -399,9 +467,9 @@ PY
 
 for s in "${stages[@]}"; do
   case $s in
-    info | build | test | gputest | sanitize | runs | ncu | bench | baselines | table) ;;
+    info | build | test | gputest | sanitize | runs | ncu | bench | baselines | compare | table) ;;
     *)
-      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench baselines table)" >&2
+      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench baselines compare table)" >&2
       exit 2
       ;;
   esac
