@@ -4,6 +4,7 @@
 // and SLAMPERF_CUDA_VARIANT_NAME, and are compiled with and without FMA contraction.
 #include <cooperative_groups.h>
 #include <cub/block/block_scan.cuh>
+#include <cuda_pipeline.h>
 #include <cuda_runtime.h>
 
 #include <numeric>
@@ -27,16 +28,22 @@ const dim3 kImageBlock(32, 8);
 // Ray kernels: a warp is a 16 x 2 tile, so its rays march through nearby voxels (cache reuse) and
 // take similar numbers of steps (less divergence).
 const dim3 kRayBlock(16, 8);
-// integrate: a block takes kIntegrateThreads voxel rows (y, z), each thread sets one up (voxelRow,
-// rowInFrustum: some 300 instructions), then all share the rows' voxels, kIntegrateBatch at a time.
+// integrate: a block takes kIntegrateRows voxel rows (y, z), a thread each sets them up (voxelRow,
+// rowInFrustum: some 300 instructions), then all kIntegrateThreads share the rows' voxels,
+// kIntegrateBatch at a time. Half as many rows as threads: at 256^3, 512 blocks, all resident on
+// an H100 at once (61 registers: 4 blocks an SM), twice the threads of a row each for the updates.
 constexpr int kIntegrateThreads = 256;
+constexpr int kIntegrateRows = 128;
 constexpr int kIntegrateBatch = 8;
-// integrate, sweep (every voxel): a warp takes kSweepRows whole rows (one setup a row), reading
-// kSweepBatch voxels a lane at a time; kSweepWarps warps a block. In flight an SM: kSweepBatch
-// loads of every resident lane, to cover the H100's bandwidth times its DRAM latency (about 18 KB).
+// integrate, sweep (every voxel): a warp takes kSweepRows whole rows (one setup a row), streamed
+// through shared memory in chunks of kSweepChunk voxels, kSweepStages chunks in flight a warp: 4 KB,
+// 128 KB an SM at 4 blocks, well above the H100's bandwidth times its DRAM latency (some 20 KB an
+// SM under load); with registers instead, 8 voxels a lane, the kernel reached 0.46 of the copy
+// bandwidth (ncu, fr1_rpy at ratio 2).
 constexpr int kSweepWarps = 8;
 constexpr int kSweepRows = 8;
-constexpr int kSweepBatch = 8;
+constexpr int kSweepChunk = 256;
+constexpr int kSweepStages = 4;
 
 dim3 gridFor(uint2 size, dim3 block) {
   return dim3((size.x + block.x - 1) / block.x, (size.y + block.y - 1) / block.y);
@@ -387,26 +394,28 @@ __global__ void __launch_bounds__(kReduceThreads) deepestDepthKernel(ImageView<c
 // As the CPU loop: a row's voxel positions are voxelRow(y, z).base + x * xStep, and only the part
 // of the row that rowInFrustum admits (in the image, no deeper than the deepest sample + mu) is
 // visited. Parts differ a lot (most rows have none, rows through the far middle of the frustum
-// have hundreds), so the work is balanced over a block rather than a row or a warp: thread t of
-// block b sets up row (b * kIntegrateThreads + t) * rowStride mod rows, a stride coprime with
-// the row count near its golden section (every row once; each block's rows spread evenly over the
-// volume, so blocks get about the same number of voxels), the parts are laid end to end by a block
-// scan, and thread t takes voxels t, t + kIntegrateThreads, ..., kIntegrateBatch at a time, all
-// loaded before the first is updated. A voxel tsdfUpdated leaves as it was is not written back.
+// have hundreds), so the work is balanced over a block rather than a row or a warp: thread t <
+// kIntegrateRows of block b sets up row (b * kIntegrateRows + t) * rowStride mod rows, a stride
+// coprime with the row count near its golden section (every row once; each block's rows spread
+// evenly over the volume, so blocks get about the same number of voxels), the parts are laid end
+// to end by a block scan, and thread t takes voxels t, t + kIntegrateThreads, ...,
+// kIntegrateBatch at a time, all loaded before the first is updated. A voxel tsdfUpdated leaves
+// as it was is not written back.
 __global__ void __launch_bounds__(kIntegrateThreads)
     integrateKernel(VolumeView v, ImageView<const float> depth, Mat4 invTrack, Mat4 K, float mu,
                     float maxWeight, const float* deepest, unsigned rowStride) {
-  constexpr unsigned T = kIntegrateThreads;
+  constexpr unsigned T = kIntegrateThreads, N = kIntegrateRows;
+  static_assert(N <= T && (N & (N - 1)) == 0, "the part search halves N");
   using Scan = cub::BlockScan<unsigned, T>;
   __shared__ typename Scan::TempStorage scanStorage;
-  __shared__ unsigned partStart[T];  // where row t's part starts among the block's voxels
-  __shared__ unsigned rowStart[T];   // the index of row t's voxel x = 0
-  __shared__ int partFirstX[T];      // the x of the part's first voxel
-  __shared__ float3 rowBase[T], rowStep[T];
-  const unsigned t = threadIdx.x, rows = v.size.y * v.size.z, i = blockIdx.x * T + t;
+  __shared__ unsigned partStart[T];  // where row t's part starts among the block's voxels (t >= N: none)
+  __shared__ unsigned rowStart[N];   // the index of row t's voxel x = 0
+  __shared__ int partFirstX[N];      // the x of the part's first voxel
+  __shared__ float3 rowBase[N], rowStep[N];
+  const unsigned t = threadIdx.x, rows = v.size.y * v.size.z, i = blockIdx.x * N + t;
   unsigned length = 0;
-  rowStart[t] = 0, partFirstX[t] = 0;  // threads past the last row: an empty part
-  if (i < rows) {
+  if (t < N) rowStart[t] = 0, partFirstX[t] = 0;  // rows past the last: an empty part
+  if (t < N && i < rows) {
     const unsigned r = unsigned(uint64_t(i) * rowStride % rows), y = r % v.size.y, z = r / v.size.y;
     const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, y, z);
     int first, last;
@@ -430,7 +439,7 @@ __global__ void __launch_bounds__(kIntegrateThreads)
       // one; the last of equal starts is the non-empty one).
       unsigned lo = 0;
 #pragma unroll
-      for (unsigned step = T / 2; step > 0; step /= 2)
+      for (unsigned step = N / 2; step > 0; step /= 2)
         if (partStart[lo + step] <= item) lo += step;
       part[k] = lo;
       x[k] = item - partStart[lo] + unsigned(partFirstX[lo]);  // the voxel's x
@@ -452,45 +461,64 @@ __global__ void __launch_bounds__(kIntegrateThreads)
 // reference for how near the volume's streaming comes to the copy bandwidth. (SLAMBench's loop
 // visits every voxel too, but reads only those it updates.) A voxel outside its row's part
 // (rowInFrustum: outside the image, or deeper than the deepest sample + mu) is one tsdfUpdated
-// leaves as it was, so it skips the update's math and the volume is the same bit for bit. A warp
-// takes kSweepRows rows, whole: lane l sets up row l % kSweepRows (every lane busy, the setup paid
-// once a row), the warp shares it by shuffle and reads the row kSweepBatch voxels a lane at a
-// time, all loaded before the first is updated; positions are base + x * xStep as everywhere.
+// leaves as it was, so it skips the update's math and the volume is the same bit for bit.
+// A warp takes kSweepRows rows, whole, as chunks of kSweepChunk voxels (a row's last one may be
+// short). The chunks stream into shared memory by asynchronous copies, kSweepStages of them in
+// flight a warp (registers would hold a quarter of that), the first ones issued before the rows
+// are set up; each lane copies and then reads its own voxels of a chunk (lane + 32 k), so no lane
+// waits for another. Lane l sets up row l % kSweepRows (every lane busy, the setup paid once a
+// row) and the warp shares it by shuffle; positions are base + x * xStep as everywhere.
 __global__ void __launch_bounds__(kSweepWarps * 32)
     integrateSweepKernel(VolumeView v, ImageView<const float> depth, Mat4 invTrack, Mat4 K, float mu,
                          float maxWeight, const float* deepest) {
   constexpr unsigned all = 0xffffffffu;
-  constexpr int R = kSweepRows;
-  const unsigned lane = threadIdx.x % 32, rows = v.size.y * v.size.z;
-  const unsigned firstRow = (blockIdx.x * kSweepWarps + threadIdx.x / 32) * R;
+  constexpr int R = kSweepRows, D = kSweepStages, perLane = kSweepChunk / 32;
+  __shared__ short2 staged[kSweepWarps][D][kSweepChunk];
+  const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32, rows = v.size.y * v.size.z;
+  const unsigned firstRow = (blockIdx.x * kSweepWarps + warp) * R;
   if (firstRow >= rows) return;  // the whole warp
+  const unsigned chunksPerRow = (v.size.x + kSweepChunk - 1) / kSweepChunk;
+  const unsigned chunks = min(unsigned(R), rows - firstRow) * chunksPerRow;
+  // Chunk c: row c / chunksPerRow of the group, from x0 = (c % chunksPerRow) * kSweepChunk. Every
+  // lane commits one copy group per chunk, past the last too (empty), so that "all but the D - 1
+  // newest groups done" always means chunk c is.
+  auto fetch = [&](unsigned c) {
+    if (c < chunks) {
+      // CudaKFusionKernels::integrate: voxel indices fit 32 bits.
+      const short2* row = v.data + (firstRow + c / chunksPerRow) * v.size.x;
+      const unsigned x0 = c % chunksPerRow * kSweepChunk;
+#pragma unroll
+      for (int k = 0; k < perLane; ++k)
+        if (x0 + lane + 32 * k < v.size.x)
+          __pipeline_memcpy_async(&staged[warp][c % D][lane + 32 * k], row + x0 + lane + 32 * k, sizeof(short2));
+    }
+    __pipeline_commit();
+  };
+  for (unsigned c = 0; c < D; ++c) fetch(c);
   // The last group may be short: its lanes past the last row set up the last row, unused.
   const unsigned mine = min(firstRow + lane % R, rows - 1);
   const kfusion::VoxelRow row = kfusion::voxelRow(v, invTrack, mine % v.size.y, mine / v.size.y);
   int rowFirst, rowLast;
   kfusion::rowInFrustum(row, K, depth.size, int(v.size.x), rowFirst, rowLast, __ldcg(deepest) + mu);
-  for (int r = 0; r < R && firstRow + r < rows; ++r) {
+  for (unsigned c = 0; c < chunks; ++c) {
+    const int r = int(c / chunksPerRow);  // the same in every lane: the shuffles are uniform
+    const unsigned x0 = c % chunksPerRow * kSweepChunk;
     const float3 base = make3(__shfl_sync(all, row.base.x, r), __shfl_sync(all, row.base.y, r),
                               __shfl_sync(all, row.base.z, r));
     const float3 xStep = make3(__shfl_sync(all, row.xStep.x, r), __shfl_sync(all, row.xStep.y, r),
                                __shfl_sync(all, row.xStep.z, r));
     const int first = __shfl_sync(all, rowFirst, r), last = __shfl_sync(all, rowLast, r);
-    short2* voxels = v.data + (firstRow + r) * v.size.x;  // CudaKFusionKernels::integrate: 32-bit indices
-    for (unsigned x0 = 0; x0 < v.size.x; x0 += 32 * kSweepBatch) {
-      short2 old[kSweepBatch];
+    short2* voxels = v.data + (firstRow + unsigned(r)) * v.size.x;
+    __pipeline_wait_prior(D - 1);  // this lane's copies of chunk c have landed
 #pragma unroll
-      for (int k = 0; k < kSweepBatch; ++k) {
-        const unsigned x = x0 + lane + 32 * k;
-        old[k] = x < v.size.x ? voxels[x] : kfusion::emptyVoxel();
-      }
-#pragma unroll
-      for (int k = 0; k < kSweepBatch; ++k) {
-        const int x = int(x0 + lane + 32 * k);
-        if (x < first || x >= last) continue;  // also every x past the row's end (last <= size.x)
-        const short2 updated = kfusion::tsdfUpdated(old[k], base + xStep * float(x), depth, K, mu, maxWeight);
-        if (updated.x != old[k].x || updated.y != old[k].y) voxels[x] = updated;
-      }
+    for (int k = 0; k < perLane; ++k) {
+      const int x = int(x0 + lane + 32 * k);
+      if (x < first || x >= last) continue;  // also every x past the row's end (last <= size.x)
+      const short2 old = staged[warp][c % D][lane + 32 * k];
+      const short2 updated = kfusion::tsdfUpdated(old, base + xStep * float(x), depth, K, mu, maxWeight);
+      if (updated.x != old.x || updated.y != old.y) voxels[x] = updated;
     }
+    fetch(c + D);  // into the buffer just read (by this lane only)
   }
 }
 
@@ -677,7 +705,7 @@ LaunchResult launchIntegrate(rt::Stream s, VolumeView v, ImageView<const float> 
   const unsigned rows = v.size.y * v.size.z;
   if (!integrateHasWork(v, depth)) return 0;
   if (const LaunchResult error = launchDeepestDepth(s, depth, scratch)) return error;
-  integrateKernel<<<(rows + kIntegrateThreads - 1) / kIntegrateThreads, kIntegrateThreads, 0, stream(s)>>>(
+  integrateKernel<<<(rows + kIntegrateRows - 1) / kIntegrateRows, kIntegrateThreads, 0, stream(s)>>>(
       v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest, goldenStride(rows));
   return launched();
 }
