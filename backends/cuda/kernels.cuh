@@ -31,15 +31,15 @@ const dim3 kRayBlock(16, 8);
 // integrate: a block takes kIntegrateRows voxel rows (y, z), a thread each sets them up (voxelRow,
 // rowInFrustum: some 300 instructions), then all kIntegrateThreads share the rows' voxels,
 // kIntegrateBatch at a time. Half as many rows as threads: at 256^3, 512 blocks, all resident on
-// an H100 at once (61 registers: 4 blocks an SM), twice the threads of a row each for the updates.
+// an H100 at once (64 registers: 4 blocks an SM), twice the threads of a row each for the updates.
 constexpr int kIntegrateThreads = 256;
 constexpr int kIntegrateRows = 128;
 constexpr int kIntegrateBatch = 8;
 // integrate, sweep (every voxel): a warp takes kSweepRows whole rows (one setup a row), streamed
 // through shared memory in chunks of kSweepChunk voxels, kSweepStages chunks in flight a warp: 4 KB,
-// 128 KB an SM at 4 blocks, well above the H100's bandwidth times its DRAM latency (some 20 KB an
-// SM under load); with registers instead, 8 voxels a lane, the kernel reached 0.46 of the copy
-// bandwidth (ncu, fr1_rpy at ratio 2).
+// 160 KB an SM at 5 blocks (48 registers, 32 KB of shared memory each), well above the H100's
+// bandwidth times its DRAM latency (some 20 KB an SM under load). It reached 0.49 of the copy
+// bandwidth (ncu, fr1_rpy at ratio 2), with registers instead (8 voxels a lane) 0.46.
 constexpr int kSweepWarps = 8;
 constexpr int kSweepRows = 8;
 constexpr int kSweepChunk = 256;
