@@ -298,7 +298,8 @@ stage_compare() {
   local round tree tree_build ratio
   for round in 1 2; do
     for tree in work baseline; do
-      tree_build=$build && [ $tree = baseline ] && tree_build=$baseline
+      tree_build=$build
+      [ "$tree" = baseline ] && tree_build=$baseline
       step "compare-$tree-$round" 240 "$results/compare-$tree-$round.log" "$tree_build/bench/slamperf_bench" \
         --benchmark_filter="$filter" --benchmark_out="$results/compare-$tree-$round.json" \
         --benchmark_out_format=json
@@ -308,7 +309,8 @@ stage_compare() {
   for ratio in 2 1; do
     for tree in work baseline; do
       # run_fr1 runs $bin.
-      local bin=$build/harness/slamperf && [ $tree = baseline ] && bin=$baseline/harness/slamperf
+      local bin=$build/harness/slamperf
+      [ "$tree" = baseline ] && bin=$baseline/harness/slamperf
       run_fr1 cuda "$ratio" "compare-$tree-r$ratio"
     done
   done
