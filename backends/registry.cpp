@@ -71,8 +71,8 @@ std::vector<ParamSpec> backendParamSpecs() {
        {"host", "device", "graph", "fused", "fused_graph", "persistent"}},
       {"cuda.integrate", ParamType::choice, "culled", 0, 0,
        "CUDA: which voxels integrate visits: culled (each voxel row's part inside the camera frustum, no "
-       "deeper than the deepest depth sample + mu) or sweep (every voxel of the volume, as SLAMBench; to "
-       "compare with the copy bandwidth); the same volume either way",
+       "deeper than the deepest depth sample + mu) or sweep (every voxel of the volume read, as SLAMBench "
+       "visits every voxel; to compare with the copy bandwidth); the same volume either way",
        {"culled", "sweep"}},
       {"openmp.schedule", ParamType::choice, "static", 0, 0, "OpenMP loop schedule", {"static", "dynamic", "guided"}},
       // 4 rows a chunk: the image's rows cost unevenly (more surface in one half); static,4 beat

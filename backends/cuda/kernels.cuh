@@ -687,38 +687,25 @@ unsigned goldenStride(unsigned n) {
   return stride;
 }
 
-// An empty image changes no voxel (and tsdfUpdated would read its one clamped sample, out of bounds).
-bool integrateHasWork(VolumeView v, ImageView<const float> depth) {
-  return v.size.x > 0 && v.size.y > 0 && v.size.z > 0 && !empty(depth.size);
-}
-
-// integrate's first launch, for both kernels: the deepest depth sample into scratch.deepest.
-LaunchResult launchDeepestDepth(rt::Stream s, ImageView<const float> depth, const ReduceScratch& scratch) {
-  deepestDepthKernel<<<reduceBlocks(depth.size.x * depth.size.y, 4), kReduceThreads, 0, stream(s)>>>(depth,
-                                                                                                   scratch);
-  return launched();
-}
-
+// The deepest depth sample into scratch.deepest, then the culled kernel, or with everyVoxel the
+// full sweep.
 LaunchResult launchIntegrate(rt::Stream s, VolumeView v, ImageView<const float> depth,
                              const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
-                             const ReduceScratch& scratch) {
+                             const ReduceScratch& scratch, bool everyVoxel) {
   const unsigned rows = v.size.y * v.size.z;
-  if (!integrateHasWork(v, depth)) return 0;
-  if (const LaunchResult error = launchDeepestDepth(s, depth, scratch)) return error;
-  integrateKernel<<<(rows + kIntegrateRows - 1) / kIntegrateRows, kIntegrateThreads, 0, stream(s)>>>(
-      v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest, goldenStride(rows));
-  return launched();
-}
-
-LaunchResult launchIntegrateSweep(rt::Stream s, VolumeView v, ImageView<const float> depth,
-                                  const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
-                                  const ReduceScratch& scratch) {
-  const unsigned rows = v.size.y * v.size.z;
-  if (!integrateHasWork(v, depth)) return 0;
-  if (const LaunchResult error = launchDeepestDepth(s, depth, scratch)) return error;
-  const unsigned groups = (rows + kSweepRows - 1) / kSweepRows;
-  integrateSweepKernel<<<(groups + kSweepWarps - 1) / kSweepWarps, kSweepWarps * 32, 0, stream(s)>>>(
-      v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest);
+  // An empty image changes no voxel (and tsdfUpdated would read its one clamped sample, out of bounds).
+  if (rows == 0 || v.size.x == 0 || empty(depth.size)) return 0;
+  deepestDepthKernel<<<reduceBlocks(depth.size.x * depth.size.y, 4), kReduceThreads, 0, stream(s)>>>(depth,
+                                                                                                   scratch);
+  if (const LaunchResult error = launched()) return error;
+  if (everyVoxel) {
+    const unsigned groups = (rows + kSweepRows - 1) / kSweepRows;
+    integrateSweepKernel<<<(groups + kSweepWarps - 1) / kSweepWarps, kSweepWarps * 32, 0, stream(s)>>>(
+        v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest);
+  } else {
+    integrateKernel<<<(rows + kIntegrateRows - 1) / kIntegrateRows, kIntegrateThreads, 0, stream(s)>>>(
+        v, depth, toMat4(invTrack), toMat4(K), mu, maxWeight, scratch.deepest, goldenStride(rows));
+  }
   return launched();
 }
 
@@ -767,7 +754,6 @@ const KernelTable& table() {
       launchReduce,
       launchInitVolume,
       launchIntegrate,
-      launchIntegrateSweep,
       launchRaycast,
       launchRenderDepth,
       launchRenderTrack,

@@ -189,12 +189,9 @@ void CudaKFusionKernels::integrate(DeviceVolume& volume, const DeviceImage<float
   require(DeviceVolume::voxels(volume.geometry()) <= 0xffffffffu, "integrate",
           "{} voxels (the kernel indexes voxels in 32 bits)", DeviceVolume::voxels(volume.geometry()));
   context_->makeCurrent();
-  const rt::Stream stream = context_->stream();
-  const kfusion::VolumeView v = deviceView(volume);
-  const Matrix4 invTrack4 = plainMatrix(invTrack), K4 = plainMatrix(K);
-  rt::checkLaunch(options_.integrate == IntegrateMode::sweep
-                      ? table_.integrateSweep(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight, scratch_)
-                      : table_.integrate(stream, v, deviceView(depth), invTrack4, K4, mu, maxWeight, scratch_),
+  rt::checkLaunch(table_.integrate(context_->stream(), deviceView(volume), deviceView(depth), plainMatrix(invTrack),
+                                   plainMatrix(K), mu, maxWeight, scratch_,
+                                   options_.integrate == IntegrateMode::sweep),
                   "integrate");
 }
 

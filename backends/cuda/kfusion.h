@@ -30,7 +30,8 @@ inline constexpr const char* kIcpModeNames[] = {"host", "device", "graph", "fuse
 // Which voxels integrate visits: the `cuda.integrate` parameter. Both give the same volume.
 enum class IntegrateMode {
   culled,  // each row's part inside the frustum, no deeper than the deepest depth sample + mu
-  sweep,   // every voxel, as SLAMBench: bound by the bytes, to compare with the copy bandwidth
+  sweep,   // every voxel read (SLAMBench visits every voxel): bound by the bytes, to compare with the
+           // copy bandwidth
 };
 inline constexpr const char* kIntegrateModeNames[] = {"culled", "sweep"};
 

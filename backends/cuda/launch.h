@@ -112,14 +112,11 @@ struct KernelTable {
   LaunchResult (*reduce)(rt::Stream, ImageView<const kfusion::TrackData> in, uint2 size,
                          const ReduceScratch& scratch);
   LaunchResult (*initVolume)(rt::Stream, kfusion::VolumeView volume);
+  // everyVoxel: the full sweep (every voxel read, the math only where it can change one) instead
+  // of each row's part in the frustum (IntegrateMode in cuda/kfusion.h); the same volume, bit for bit.
   LaunchResult (*integrate)(rt::Stream, kfusion::VolumeView volume, ImageView<const float> depth,
                             const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
-                            const ReduceScratch& scratch);
-  // integrate as a full sweep: every voxel read (the math only where it can change one). The
-  // same volume as `integrate`, bit for bit.
-  LaunchResult (*integrateSweep)(rt::Stream, kfusion::VolumeView volume, ImageView<const float> depth,
-                                 const Matrix4& invTrack, const Matrix4& K, float mu, float maxWeight,
-                                 const ReduceScratch& scratch);
+                            const ReduceScratch& scratch, bool everyVoxel);
   LaunchResult (*raycast)(rt::Stream, ImageView<float3> vertex, ImageView<float3> normal,
                           kfusion::VolumeView volume, const Matrix4& view,
                           const kfusion::RaycastParams& params);
