@@ -39,7 +39,9 @@ constexpr int kIntegrateBatch = 8;
 // through shared memory in chunks of kSweepChunk voxels, kSweepStages chunks in flight a warp: 4 KB,
 // 160 KB an SM at 5 blocks (48 registers, 32 KB of shared memory each), well above the H100's
 // bandwidth times its DRAM latency (some 20 KB an SM under load). It reached 0.49 of the copy
-// bandwidth (ncu, fr1_rpy at ratio 2), with registers instead (8 voxels a lane) 0.46.
+// bandwidth (ncu, fr1_rpy at ratio 2), with registers instead (8 voxels a lane) 0.46. A grid of
+// resident size whose warps strode over rows was no faster, and with the rows in golden order
+// (balanced warps) 13% slower (docs/PERFORMANCE.md).
 constexpr int kSweepWarps = 8;
 constexpr int kSweepRows = 8;
 constexpr int kSweepChunk = 256;
