@@ -295,12 +295,11 @@ stage_compare() {
   step compare-build 420 "$results/compare-build.log" cmake --build "$baseline" -j"$jobs" \
     --target slamperf slamperf_bench || return 1
   local filter=${SLAMPERF_GPU_COMPARE_FILTER:-'^cuda/(volume/fr1_rpy/r[12]/(exact|sweep)/|frames/fr1_rpy/r[12]/persistent/exact)'}
-  local round tree tree_build ratio
+  local round tree ratio bin  # run_fr1 runs $bin: here, the tree's
+  tree_build() { if [ "$1" = baseline ]; then echo "$baseline"; else echo "$build"; fi; }
   for round in 1 2; do
     for tree in work baseline; do
-      tree_build=$build
-      [ "$tree" = baseline ] && tree_build=$baseline
-      step "compare-$tree-$round" 240 "$results/compare-$tree-$round.log" "$tree_build/bench/slamperf_bench" \
+      step "compare-$tree-$round" 240 "$results/compare-$tree-$round.log" "$(tree_build $tree)/bench/slamperf_bench" \
         --benchmark_filter="$filter" --benchmark_out="$results/compare-$tree-$round.json" \
         --benchmark_out_format=json
     done
@@ -308,9 +307,7 @@ stage_compare() {
   have_data || return 0
   for ratio in 2 1; do
     for tree in work baseline; do
-      # run_fr1 runs $bin.
-      local bin=$build/harness/slamperf
-      [ "$tree" = baseline ] && bin=$baseline/harness/slamperf
+      bin=$(tree_build $tree)/harness/slamperf
       run_fr1 cuda "$ratio" "compare-$tree-r$ratio"
     done
   done
