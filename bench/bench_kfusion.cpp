@@ -9,9 +9,9 @@
 //
 // Names: kfusion/<kernel>/<backend>/<compute size>[/vol<resolution>] and
 // kfusion/pipeline/<backend>/<compute size>/vol<resolution> (whole frames from a 640x480 sequence);
-// the label is the backend. Counters: pixels_per_second (voxels_per_second for integrate,
-// rays_per_second for raycasts), bytes_per_second (the bytes a kernel must read and write at
-// least, once each), frames_per_second, seconds_per_frame and tracked_fraction for the pipeline.
+// the label is the backend. Counters: pixels_per_second and ns_per_pixel (for integrate voxels of
+// the whole volume, for raycasts rays), bytes_per_second (the bytes a kernel must read and write
+// at least, once each), frames_per_second, seconds_per_frame and tracked_fraction for the pipeline.
 // Times are wall clock (UseRealTime): the OpenMP backend's work is on several threads.
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
@@ -167,11 +167,15 @@ RaycastParams raycastParams(unsigned resolution) {
 
 // ---- reporting ----
 
+// `unit` is the element, singular: pixel, voxel or ray.
 void report(benchmark::State& state, const std::string& backend, const char* unit, double itemsPerIteration,
             double bytesPerIteration) {
   state.SetLabel(backend);
-  state.counters[fmt::format("{}_per_second", unit)] =
-      benchmark::Counter(itemsPerIteration, benchmark::Counter::kIsIterationInvariantRate);
+  const auto rate = benchmark::Counter::kIsIterationInvariantRate;
+  state.counters[fmt::format("{}s_per_second", unit)] = benchmark::Counter(itemsPerIteration, rate);
+  // Time per element, so that a kernel far off its neighbours (or off another backend) stands out.
+  state.counters[fmt::format("ns_per_{}", unit)] =
+      benchmark::Counter(itemsPerIteration * 1e-9, rate | benchmark::Counter::kInvert);
   if (bytesPerIteration > 0) state.SetBytesProcessed(int64_t(bytesPerIteration * double(state.iterations())));
 }
 
@@ -190,7 +194,7 @@ void benchAcquire(benchmark::State& state, const std::string& backend) {
   const HostFrame& f = hostFrame(kInputSize);
   DeviceImage<uint16_t> raw(k.device(), kInputSize);
   timeLoop(state, k, [&] { k.acquire(raw, f.inputMm.data()); });
-  report(state, backend, "pixels", f.inputMm.size(), 2.0 * f.inputMm.size() * sizeof(uint16_t));
+  report(state, backend, "pixel", f.inputMm.size(), 2.0 * f.inputMm.size() * sizeof(uint16_t));
 }
 
 void benchMm2meters(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -200,7 +204,7 @@ void benchMm2meters(benchmark::State& state, const std::string& backend, uint2 s
   DeviceImage<float> out(k.device(), size);
   const int ratio = int(kInputSize.x / size.x);
   timeLoop(state, k, [&] { k.mm2meters(out, raw, ratio); });
-  report(state, backend, "pixels", f.pixels(), f.pixels() * (sizeof(uint16_t) + sizeof(float)));
+  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(uint16_t) + sizeof(float)));
 }
 
 void benchBilateralFilter(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -210,7 +214,7 @@ void benchBilateralFilter(benchmark::State& state, const std::string& backend, u
   DeviceImage<float> out(k.device(), size);
   const std::vector<float> taps = gaussianTaps(2, 4.0f);
   timeLoop(state, k, [&] { k.bilateralFilter(out, in, taps, 0.1f, 2); });
-  report(state, backend, "pixels", f.pixels(), 2.0 * f.pixels() * sizeof(float));
+  report(state, backend, "pixel", f.pixels(), 2.0 * f.pixels() * sizeof(float));
 }
 
 void benchHalfSample(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -219,7 +223,7 @@ void benchHalfSample(benchmark::State& state, const std::string& backend, uint2 
   const DeviceImage<float> in = uploaded(k, f.depth, size);
   DeviceImage<float> out(k.device(), {size.x / 2, size.y / 2});
   timeLoop(state, k, [&] { k.halfSample(out, in, 0.3f, 1); });
-  report(state, backend, "pixels", f.pixels() / 4, 1.25 * f.pixels() * sizeof(float));
+  report(state, backend, "pixel", f.pixels() / 4, 1.25 * f.pixels() * sizeof(float));
 }
 
 void benchDepth2vertex(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -229,7 +233,7 @@ void benchDepth2vertex(benchmark::State& state, const std::string& backend, uint
   DeviceImage<float3> out(k.device(), size);
   const Mat4 invK = inverseCameraMatrix(f.camera.k);
   timeLoop(state, k, [&] { k.depth2vertex(out, in, invK); });
-  report(state, backend, "pixels", f.pixels(), f.pixels() * (sizeof(float) + sizeof(float3)));
+  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(float) + sizeof(float3)));
 }
 
 void benchVertex2normal(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -238,7 +242,7 @@ void benchVertex2normal(benchmark::State& state, const std::string& backend, uin
   const DeviceImage<float3> in = uploaded(k, f.vertex, size);
   DeviceImage<float3> out(k.device(), size);
   timeLoop(state, k, [&] { k.vertex2normal(out, in); });
-  report(state, backend, "pixels", f.pixels(), 2.0 * f.pixels() * sizeof(float3));
+  report(state, backend, "pixel", f.pixels(), 2.0 * f.pixels() * sizeof(float3));
 }
 
 void benchTrack(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -250,7 +254,7 @@ void benchTrack(benchmark::State& state, const std::string& backend, uint2 size)
   DeviceImage<TrackData> out(k.device(), size);
   const Mat4 Ttrack = toMat4(f.pose), view = cameraMatrix(f.camera.k) * toMat4(f.pose.inverse());
   timeLoop(state, k, [&] { k.track(out, vertex, normal, refVertex, refNormal, Ttrack, view, 0.1f, 0.8f); });
-  report(state, backend, "pixels", f.pixels(), f.pixels() * (4 * sizeof(float3) + sizeof(TrackData)));
+  report(state, backend, "pixel", f.pixels(), f.pixels() * (4 * sizeof(float3) + sizeof(TrackData)));
 }
 
 void benchReduce(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -258,7 +262,7 @@ void benchReduce(benchmark::State& state, const std::string& backend, uint2 size
   const HostFrame& f = hostFrame(size);
   const DeviceImage<TrackData> in = uploaded(k, f.track, size);
   timeLoop(state, k, [&] { benchmark::DoNotOptimize(k.reduce(in, size)); });
-  report(state, backend, "pixels", f.pixels(), f.pixels() * sizeof(TrackData));
+  report(state, backend, "pixel", f.pixels(), f.pixels() * sizeof(TrackData));
 }
 
 void benchIntegrate(benchmark::State& state, const std::string& backend, uint2 size, unsigned resolution) {
@@ -271,7 +275,7 @@ void benchIntegrate(benchmark::State& state, const std::string& backend, uint2 s
   const Mat4 invTrack = toMat4(f.pose.inverse()), K = cameraMatrix(f.camera.k);
   timeLoop(state, k, [&] { k.integrate(volume, depth, invTrack, K, kMu, 100); });
   const double voxels = double(DeviceVolume::voxels(g));
-  report(state, backend, "voxels", voxels, 2.0 * voxels * sizeof(short2) + f.pixels() * sizeof(float));
+  report(state, backend, "voxel", voxels, 2.0 * voxels * sizeof(short2) + f.pixels() * sizeof(float));
 }
 
 void benchRaycast(benchmark::State& state, const std::string& backend, uint2 size, unsigned resolution) {
@@ -282,7 +286,7 @@ void benchRaycast(benchmark::State& state, const std::string& backend, uint2 siz
   const Mat4 view = toMat4(f.pose) * inverseCameraMatrix(f.camera.k);
   const RaycastParams p = raycastParams(resolution);
   timeLoop(state, k, [&] { k.raycast(vertex, normal, volume, view, p); });
-  report(state, backend, "rays", f.pixels(), 0);
+  report(state, backend, "ray", f.pixels(), 0);
 }
 
 void benchRenderDepth(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -291,7 +295,7 @@ void benchRenderDepth(benchmark::State& state, const std::string& backend, uint2
   const DeviceImage<float> depth = uploaded(k, f.depth, size);
   DeviceImage<uchar4> out(k.device(), size);
   timeLoop(state, k, [&] { k.renderDepth(out, depth, kNear, kFar); });
-  report(state, backend, "pixels", f.pixels(), f.pixels() * (sizeof(float) + sizeof(uchar4)));
+  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(float) + sizeof(uchar4)));
 }
 
 void benchRenderTrack(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -300,7 +304,7 @@ void benchRenderTrack(benchmark::State& state, const std::string& backend, uint2
   const DeviceImage<TrackData> track = uploaded(k, f.track, size);
   DeviceImage<uchar4> out(k.device(), size);
   timeLoop(state, k, [&] { k.renderTrack(out, track); });
-  report(state, backend, "pixels", f.pixels(), f.pixels() * (sizeof(TrackData) + sizeof(uchar4)));
+  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(TrackData) + sizeof(uchar4)));
 }
 
 void benchRenderVolume(benchmark::State& state, const std::string& backend, uint2 size, unsigned resolution) {
@@ -313,7 +317,7 @@ void benchRenderVolume(benchmark::State& state, const std::string& backend, uint
   const float3 light = make3(float(eye.x()), float(eye.y()), float(eye.z()));
   const RaycastParams p = raycastParams(resolution);
   timeLoop(state, k, [&] { k.renderVolume(out, volume, view, p, light, make3(0.1f)); });
-  report(state, backend, "rays", f.pixels(), 0);
+  report(state, backend, "ray", f.pixels(), 0);
 }
 
 // ---- whole frames ----

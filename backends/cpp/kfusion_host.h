@@ -47,32 +47,30 @@ class HostKernels : public Kernels {
   }
 
   // Taps outer, pixels inner, so the inner loop runs along a row and vectorises; each pixel still
-  // adds its taps in bilateralPixel's order, so the result is the same to the bit.
+  // adds its taps in bilateralPixel's order, so the result is the same to the bit. Away from the
+  // row's ends a tap's samples are contiguous (plain vector loads); only the ends clamp (gathers).
   void bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in, const std::vector<float>& gaussian,
                        float eDelta, int radius) override {
     auto o = hostView(out);
     auto i = hostView(in);
     const int w = int(o.size.x), h = int(o.size.y);
+    const int interiorFirst = std::min(radius, w), interiorLast = std::max(interiorFirst, w - radius);
     const float rangeScale = bilateralRangeScale(eDelta);
     loop_.forEach(h, [&](int y) {
       thread_local std::vector<float> weighted, sum;
       weighted.assign(w, 0.0f);
       sum.assign(w, 0.0f);
-      const float* centre = &i(0, y);
+      const BilateralRow r{weighted.data(), sum.data(), &i(0, y), w, rangeScale};
       for (int dy = -radius; dy <= radius; ++dy) {
         const float* row = &i(0, clampi(y + dy, 0, h - 1));
         for (int dx = -radius; dx <= radius; ++dx) {
           const float spatial = gaussian[dx + radius] * gaussian[dy + radius];
-#pragma omp simd
-          for (int x = 0; x < w; ++x) {
-            const float sample = row[clampi(x + dx, 0, w - 1)];
-            const float factor = bilateralWeight(sample, centre[x], spatial, rangeScale);
-            weighted[x] += factor * sample;
-            sum[x] += factor;
-          }
+          r.addTaps<true>(row, dx, spatial, 0, interiorFirst);
+          r.addTaps<false>(row, dx, spatial, interiorFirst, interiorLast);
+          r.addTaps<true>(row, dx, spatial, interiorLast, w);
         }
       }
-      for (int x = 0; x < w; ++x) o(x, y) = centre[x] == 0 ? 0.0f : weighted[x] / sum[x];
+      for (int x = 0; x < w; ++x) o(x, y) = r.centre[x] == 0 ? 0.0f : weighted[x] / sum[x];
     });
   }
 
@@ -117,7 +115,9 @@ class HostKernels : public Kernels {
 
   // accumulateTrack's sums, laid out for SIMD: with w = (e, J0..J5) (zero unless inlier), [0..27]
   // are the upper triangle of sum w w^T, row-major. Per pixel, lane j of products[i] adds w_i times
-  // lane j of the TrackData (result bits, e, J0..J5), with masked adds (lane 0 is unused): 7
+  // lane j of the TrackData (0, e, J0..J5), with masked adds (lane 0 is unused, and zeroed: it
+  // holds the result code's bits, a denormal or NaN as a float, and Intel CPUs take a microcode
+  // assist on every multiply by a denormal, which made reduce 50x slower there): 7
   // broadcasts, multiplies and adds instead of 28 scalar ones. Each sum adds its pixels one after
   // another in float over chunks of kChunk pixels, the chunks in double per row, then the rows in
   // row order: the same bits as a plain loop over accumulateTrack<float> in such chunks, accurate
@@ -209,6 +209,25 @@ class HostKernels : public Kernels {
   Loop loop_;
   std::vector<std::array<double, kReductionSize>> rowSums_;
 
+  // One row of the bilateral filter's sums, and the loop that adds one tap (dx, spatial) to the
+  // pixels [first, last): clamped reads at the row's ends, contiguous ones elsewhere.
+  struct BilateralRow {
+    float *weighted, *sum;
+    const float* centre;
+    int width;
+    float rangeScale;
+    template <bool kClamped>
+    void addTaps(const float* row, int dx, float spatial, int first, int last) const {
+#pragma omp simd
+      for (int x = first; x < last; ++x) {
+        const float sample = row[kClamped ? clampi(x + dx, 0, width - 1) : x + dx];
+        const float factor = bilateralWeight(sample, centre[x], spatial, rangeScale);
+        weighted[x] += factor * sample;
+        sum[x] += factor;
+      }
+    }
+  };
+
   // Raycasts row y of a w-pixel image with its rays marched in SIMD lanes, calling hit(x,
   // raycastPixel's result, surfaceNormal there or kInvalidNormal without a hit) per pixel. One ray
   // alone is a chain of dependent loads and branches that leaves the core mostly waiting; in lanes
@@ -285,9 +304,11 @@ class HostKernels : public Kernels {
 
     // The fine march takes from one to a dozen steps, so a block in lockstep would leave most
     // lanes waiting: instead a lane whose ray ends takes the row's next ray in kFine.
-    float laneOX[kRayLanes], laneOY[kRayLanes], laneOZ[kRayLanes], laneDX[kRayLanes], laneDY[kRayLanes],
-        laneDZ[kRayLanes], laneTFar[kRayLanes], laneT[kRayLanes], laneFT[kRayLanes], laneFTT[kRayLanes],
-        laneStepSize[kRayLanes];
+    // Zeroed: a lane that finds no ray still goes through the vector arithmetic (masked out), and
+    // must not hold stack garbage there (a denormal costs a microcode assist on Intel CPUs).
+    float laneOX[kRayLanes] = {}, laneOY[kRayLanes] = {}, laneOZ[kRayLanes] = {}, laneDX[kRayLanes] = {},
+          laneDY[kRayLanes] = {}, laneDZ[kRayLanes] = {}, laneTFar[kRayLanes] = {}, laneT[kRayLanes] = {},
+          laneFT[kRayLanes] = {}, laneFTT[kRayLanes] = {}, laneStepSize[kRayLanes] = {};
     int lanePhase[kRayLanes], laneRay[kRayLanes];
     int next = 0, occupied = 0;
     auto take = [&](int l) {  // the next ray in kFine into lane l, if any
@@ -356,6 +377,7 @@ class HostKernels : public Kernels {
     auto add = [&](Floats8* sums, const TrackData& row) {
       Floats8 lanes;
       std::memcpy(&lanes, &row, sizeof lanes);
+      lanes[0] = 0;
       const Ints8 result = Ints8{} + row.result;
       const Ints8 inlier = result >= int(kTrackInlier);
       sums[0] = inlier ? sums[0] + row.error * lanes : sums[0];

@@ -67,6 +67,23 @@ SLAMPERF_HD float bitsToFloat(int bits) {
   return f;
 #endif
 }
+SLAMPERF_HD int floatToBits(float f) {
+#if defined(__CUDA_ARCH__)
+  return __float_as_int(f);
+#else
+  int bits;
+  std::memcpy(&bits, &f, sizeof bits);
+  return bits;
+#endif
+}
+// max(x, lo) for x, lo <= 0 (either zero): the integer min of their bits, since a negative
+// float's bits grow with its magnitude. An integer min is one instruction, not a select: GCC
+// rewrites f(maxf(x, lo)) as x > lo ? f(x) : f(lo), which evaluates f of the unclamped x in every
+// SIMD lane; this clamp holds in every lane.
+SLAMPERF_HD float maxNonPositive(float x, float lo) {
+  const int a = floatToBits(x), b = floatToBits(lo);
+  return bitsToFloat(a < b ? a : b);
+}
 
 // Row-major 4x4 matrix: a rigid transform or a projection. data[r] is row r.
 struct Mat4 {

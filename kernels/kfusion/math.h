@@ -34,9 +34,16 @@ SLAMPERF_HD float expNonPositive(float x) {
 }
 
 // One tap of the bilateral filter: the spatial weight times the range term on the depth
-// difference to the centre; missing samples (0) weigh nothing.
+// difference to the centre; missing samples (0) weigh nothing, and neither do range terms below
+// e^kBilateralMinExponent (1e-13 of the centre tap's weight: no float sum of taps can see them).
+// Every SIMD lane computes the exp, so its argument is clamped there (maxNonPositive, which holds
+// in every lane): no lane then makes a denormal (spatial >= 2^-60, see gaussianTaps), on which
+// Intel CPUs take a microcode assist per operation.
+constexpr float kBilateralMinExponent = -30.0f;
 SLAMPERF_HD float bilateralWeight(float sample, float centre, float spatial, float rangeScale) {
-  return sample > 0 ? spatial * expNonPositive(sq(sample - centre) * rangeScale) : 0.0f;
+  const float exponent = sq(sample - centre) * rangeScale;
+  const bool counts = (sample > 0) & (exponent >= kBilateralMinExponent);
+  return (counts ? spatial : 0.0f) * expNonPositive(maxNonPositive(exponent, kBilateralMinExponent));
 }
 SLAMPERF_HD float bilateralRangeScale(float eDelta) { return -1.0f / (2 * eDelta * eDelta); }
 
@@ -481,7 +488,7 @@ SLAMPERF_HD uchar4 renderTrackPixel(const TrackData& t) {
 SLAMPERF_HD uchar4 shadeSurface(float4 hit, float3 n, float3 light, float3 ambient) {
   if (hit.w <= 0 || n.x == kInvalidNormal) return {0, 0, 0, 255};
   const float3 pos = xyz(hit);
-  const float diffuse = fmaxf(dot(n, normalize(light - pos)), 0.0f);
+  const float diffuse = fmaxSelect(dot(n, normalize(light - pos)), 0.0f);
   const float3 c = make3(clampf(diffuse + ambient.x, 0, 1), clampf(diffuse + ambient.y, 0, 1),
                          clampf(diffuse + ambient.z, 0, 1)) * 255.0f;
   return {(unsigned char)c.x, (unsigned char)c.y, (unsigned char)c.z, 255};

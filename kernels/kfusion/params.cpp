@@ -67,7 +67,8 @@ std::vector<float> gaussianTaps(int radius, float sigmaPixels) {
   std::vector<float> taps(2 * radius + 1);
   for (int i = 0; i < int(taps.size()); ++i) {
     const float x = float(i - radius);
-    taps[i] = std::exp(-(x * x) / (2 * sigmaPixels * sigmaPixels));
+    const float tap = std::exp(-(x * x) / (2 * sigmaPixels * sigmaPixels));
+    taps[i] = tap >= kMinGaussianTap ? tap : 0.0f;
   }
   return taps;
 }

@@ -56,6 +56,9 @@ INLINE float maxf(float a, float b) { return a > b ? a : b; }
 INLINE float clampf(float v, float lo, float hi) { return minf(maxf(v, lo), hi); }
 INLINE int clampi(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
 INLINE float sq(float v) { return v * v; }
+// types.h maxNonPositive: max(x, lo) for x, lo <= 0 as the integer min of their bits, a clamp
+// that holds in every SIMD lane.
+INLINE float maxNonPositive(float x, float lo) { return as_float(min(as_int(x), as_int(lo))); }
 // (int)floor(x) for |x| < 2^31, by truncation and a correction. Some CPU runtimes (PoCL) implement
 // the built-in floor in software with branches, and a ray march floors four times a sample.
 INLINE int floorToInt(float x) {

@@ -54,8 +54,11 @@ INLINE float expNonPositive(float x) {
   return p * as_float((i + 127) << 23);
 }
 
+// math.h bilateralWeight: range terms below e^-30 weigh nothing, and no lane computes a denormal.
 INLINE float bilateralWeight(float sample, float centre, float spatial, float rangeScale) {
-  return sample > 0 ? spatial * expNonPositive(sq(sample - centre) * rangeScale) : 0.0f;
+  const float exponent = sq(sample - centre) * rangeScale;
+  const bool counts = (sample > 0) & (exponent >= -30.0f);
+  return (counts ? spatial : 0.0f) * expNonPositive(maxNonPositive(exponent, -30.0f));
 }
 
 // Adds the taps of pixels x0 .. x0 + PIXELS_PER_ITEM - 1 of row y to their sums, rows j outer,
@@ -735,6 +738,10 @@ INLINE void fineSteps(FineLanes* restrict r, Volume v, float step, float mu) {
 INLINE bool takeFineRay(FineLanes* lanes, const RaySegment* r, int* next, int l) {
   while (*next < RAY_SEGMENT && r->phase[*next] != PHASE_FINE) ++*next;
   if (*next == RAY_SEGMENT) {
+    // An empty lane still goes through fineSteps' vector arithmetic (masked out): give it zeros
+    // rather than whatever the stack held (a denormal costs a microcode assist on Intel CPUs).
+    lanes->oX[l] = lanes->oY[l] = lanes->oZ[l] = lanes->dX[l] = lanes->dY[l] = lanes->dZ[l] = 0;
+    lanes->tFar[l] = lanes->t[l] = lanes->fT[l] = lanes->fTT[l] = lanes->stepSize[l] = 0;
     lanes->ray[l] = -1, lanes->phase[l] = PHASE_MISS;
     return false;
   }
