@@ -2,13 +2,12 @@
 
 #include <cerrno>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include "common/device.h"
+#include "files.h"
 
 namespace slamperf {
 namespace {
@@ -109,14 +108,7 @@ ConfigFile parseConfigText(const std::string& text, const std::string& path) {
   return config;
 }
 
-ConfigFile loadConfigFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open config file", path));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw Error(fmt::format("{}: cannot read config file", path));
-  return parseConfigText(text.str(), path);
-}
+ConfigFile loadConfigFile(const std::string& path) { return parseConfigText(readFile(path, "config file"), path); }
 
 size_t parseCount(const std::string& text, const std::string& what, size_t min) {
   errno = 0;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "common/device.h"
+#include "files.h"
 #include "kfusion/kernels.h"
 
 namespace slamperf {
@@ -43,13 +44,13 @@ double computationMs(const KernelSetLayout& layout, const FrameRecord& record) {
 
 FramesCsv::FramesCsv(const std::string& path, KernelSetLayout layout)
     : path_(path), layout_(std::move(layout)), out_(path, std::ios::trunc) {
-  if (!out_) throw Error(fmt::format("{}: cannot create file", path_));
+  if (!out_) throw Error(fmt::format("{}: cannot create file: {}", path_, systemReason()));
   out_ << header(layout_) << '\n' << std::flush;
 }
 
 void FramesCsv::append(const FrameRecord& record) {
   out_ << row(layout_, record) << '\n' << std::flush;
-  if (!out_) throw Error(fmt::format("{}: write failed", path_));
+  if (!out_) throw Error(fmt::format("{}: cannot write: {}", path_, systemReason()));
 }
 
 std::string FramesCsv::header(const KernelSetLayout& layout) {

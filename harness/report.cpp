@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <ostream>
 
 #include <fmt/format.h>
+
+#include "files.h"
 
 namespace slamperf {
 namespace fs = std::filesystem;
@@ -166,19 +167,6 @@ ojson summaryJson(const RunReport& r) {
   return j;
 }
 
-void writeFileAtomic(const std::string& path, const std::string& text) {
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw Error(fmt::format("{}: cannot write file", temporary));
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot replace file: {}", path, ec.message()));
-}
-
 void writeSummary(const std::string& path, const RunReport& report) {
   writeFileAtomic(path, summaryJson(report).dump(2) + "\n");
 }
@@ -255,11 +243,13 @@ struct RunColumn {
 
 RunColumn loadRun(const std::string& dir) {
   const fs::path path = fs::path(dir) / "summary.json";
-  std::ifstream in(path);
-  if (!in) throw Error(fmt::format("{}: no summary.json here (is it a run folder?)", dir));
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(path, ec)))
+    throw Error(fmt::format("{}: no summary.json here (is it a run folder?)", dir));
+  const std::string text = readFile(path.string(), "run summary");
   RunColumn run;
   try {
-    run.summary = ojson::parse(in);
+    run.summary = ojson::parse(text);
   } catch (const ojson::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
   }

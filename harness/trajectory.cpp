@@ -1,18 +1,15 @@
 #include "trajectory.h"
 
+#include <algorithm>
 #include <array>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <string_view>
-#include <system_error>
 
 #include <fmt/format.h>
 
 #include "common/device.h"
+#include "files.h"
 
 namespace slamperf {
 namespace {
@@ -88,21 +85,18 @@ StampedPose parsePoseLine(std::string_view line, const std::string& where) {
 }  // namespace
 
 Trajectory readTumTrajectory(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw Error(fmt::format("{}: cannot read a trajectory: is a directory", path));
-  }
-  std::ifstream in(path);
-  if (!in) throw Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
+  const std::string text = readFile(path, "trajectory");
   Trajectory trajectory;
-  std::string line;
-  for (size_t lineNumber = 1; std::getline(in, line); ++lineNumber) {
+  size_t lineNumber = 1;
+  for (size_t start = 0; start < text.size(); ++lineNumber) {
+    const size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view line(text.data() + start, end - start);
+    start = end + 1;
     size_t first = 0;
     while (first < line.size() && isSpace(line[first])) ++first;
     if (first == line.size() || line[first] == '#') continue;
     trajectory.push_back(parsePoseLine(line, fmt::format("{}:{}", path, lineNumber)));
   }
-  if (in.bad()) throw Error(fmt::format("{}: read error: {}", path, std::strerror(errno)));
   return trajectory;
 }
 
@@ -117,28 +111,9 @@ std::string formatTumPose(const StampedPose& pose) {
 }
 
 void writeTumTrajectory(const std::string& path, const Trajectory& trajectory) {
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::trunc);
-    if (!out) {
-      throw Error(fmt::format("{}: cannot open for writing: {}", temporary, std::strerror(errno)));
-    }
-    out << "# timestamp tx ty tz qx qy qz qw\n";
-    for (const StampedPose& pose : trajectory) out << formatTumPose(pose) << '\n';
-    out.close();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      throw Error(fmt::format("{}: write failed: {}", temporary, std::strerror(errno)));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
-    throw Error(fmt::format("{}: cannot rename {} into place: {}", path, temporary, ec.message()));
-  }
+  std::string text = "# timestamp tx ty tz qx qy qz qw\n";
+  for (const StampedPose& pose : trajectory) text += formatTumPose(pose) + '\n';
+  writeFileAtomic(path, text);
 }
 
 }  // namespace slamperf
