@@ -163,6 +163,9 @@ void ParamSet::set(const std::string& key, const std::string& rawText, const std
         if (std::find(s->lengths.begin(), s->lengths.end(), v.numbers.size()) == s->lengths.end())
           throw fail(fmt::format("{} values given", v.numbers.size()));
       }
+      if (s->check)
+        if (const std::string problem = s->check(v.numbers); !problem.empty())
+          throw Error(fmt::format("{}parameter '{}' = '{}': {}", prefix, key, text, problem));
       std::vector<std::string> parts;
       for (double n : v.numbers) parts.push_back(formatNumber(n, isIntegral(s->type)));
       v.text = fmt::format("{}", fmt::join(parts, ","));

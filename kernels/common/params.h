@@ -3,6 +3,7 @@
 // a value of the wrong type or one out of range throws slamperf::Error naming the key.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ struct ParamSpec {
   // For lists: the allowed lengths (empty: any length >= 1). A single value given for a list of
   // fixed length 3 is repeated (volume.resolution=128 means 128,128,128).
   std::vector<size_t> lengths = {};
+  // A condition beyond the range, on all the numbers together: returns why they are invalid, or
+  // nothing when they are valid (the camera's focal lengths must be positive).
+  std::function<std::string(const std::vector<double>&)> check = {};
 };
 
 std::string typeName(const ParamSpec& spec);  // "integer in [1, 8]", "3 numbers in [0.1, 20]", ...

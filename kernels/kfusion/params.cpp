@@ -2,7 +2,21 @@
 
 #include <cmath>
 
+#include "kfusion/kernels.h"
+
 namespace slamperf::kfusion {
+
+namespace {
+
+// A zero or negative focal length projects every point onto one pixel or mirrors the image: the
+// run would go ahead and report an accuracy that means nothing.
+std::string positiveFocalLengths(const std::vector<double>& camera) {
+  if (camera.size() == 4 && !(camera[0] > 0 && camera[1] > 0))
+    return "the focal lengths fx and fy (the first two numbers) must be above 0";
+  return "";
+}
+
+}  // namespace
 
 std::vector<ParamSpec> paramSpecs() {
   using T = ParamType;
@@ -29,7 +43,7 @@ std::vector<ParamSpec> paramSpecs() {
       {"near_plane", T::real, "0.4", 0, 100, "raycast and render near plane (m)"},
       {"far_plane", T::real, "4", 0, 100, "raycast and render far plane (m)"},
       {"camera", T::reals, "", -100000, 100000,
-       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}},
+       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}, positiveFocalLengths},
   };
 }
 
