@@ -1,6 +1,7 @@
 #include "commands.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <ostream>
@@ -110,14 +111,41 @@ void listEverything(std::ostream& out) {
   listParams(out, "backend parameters:", backendParamSpecs());
 }
 
+namespace {
+
+// Seconds given to an option: finite, and >= 0 (or > 0 where zero makes no sense).
+void checkSeconds(double value, const char* option, bool zeroAllowed) {
+  if (std::isfinite(value) && (value > 0 || (zeroAllowed && value == 0))) return;
+  throw Error(
+      fmt::format("{} {}: expected a finite number of seconds {}", option, value, zeroAllowed ? ">= 0" : "> 0"));
+}
+
+Trajectory readPoses(const std::string& path) {
+  Trajectory poses = readTumTrajectory(path);
+  if (poses.empty()) throw Error(fmt::format("{}: no poses (the file is empty or holds only comments)", path));
+  return poses;
+}
+
+}  // namespace
+
 void evaluateTrajectories(std::ostream& out, const std::string& groundTruth, const std::string& estimate,
                           double maxTimeDiff, double delta) {
-  if (!(maxTimeDiff >= 0)) throw Error(fmt::format("--max-dt {}: must be 0 or more (seconds)", maxTimeDiff));
-  if (!(delta > 0)) throw Error(fmt::format("--delta {}: must be more than 0 (seconds)", delta));
-  const Trajectory gt = readTumTrajectory(groundTruth);
-  const Trajectory est = readTumTrajectory(estimate);
-  out << formatAte(absoluteTrajectoryError(gt, est, maxTimeDiff)) << std::flush;
-  out << formatRpe(relativePoseError(gt, est, delta, maxTimeDiff)) << std::flush;
+  checkSeconds(maxTimeDiff, "--max-dt", true);
+  checkSeconds(delta, "--delta", false);
+  const Trajectory gt = readPoses(groundTruth);
+  const Trajectory est = readPoses(estimate);
+  try {
+    out << formatAte(absoluteTrajectoryError(gt, est, maxTimeDiff)) << std::flush;
+  } catch (const Error& e) {
+    throw Error(fmt::format("{} against {}: {}", estimate, groundTruth, e.what()));
+  }
+  // A trajectory shorter than delta still has its ATE: RPE is reported missing, as `run` does.
+  try {
+    out << formatRpe(relativePoseError(gt, est, delta, maxTimeDiff)) << std::flush;
+  } catch (const Error& e) {
+    out << fmt::format("rpe not available: {}; a --delta shorter than that span gives pose pairs\n", e.what())
+        << std::flush;
+  }
 }
 
 }  // namespace slamperf

@@ -17,8 +17,9 @@ std::string dataFolder();
 // associations.txt, raw:<file> for each .raw file (searched three levels deep).
 std::vector<std::string> findSequences(const std::string& folder);
 
-// ATE and RPE of an estimated TUM trajectory against ground truth, as TUM's tools print them.
-// Throws Error on unreadable files or too few matching poses.
+// ATE and RPE of an estimated TUM trajectory against ground truth, as TUM's tools print them; RPE
+// is reported unavailable (with the reason) when no pose pair is `delta` apart. Throws Error for a
+// bad option value, an unreadable file or one without poses, or too few matching poses for ATE.
 void evaluateTrajectories(std::ostream& out, const std::string& groundTruth, const std::string& estimate,
                           double maxTimeDiff, double delta);
 
