@@ -38,7 +38,7 @@ namespace {
 ojson statsJson(const SampleStats& s) {
   auto value = [&](double v) { return s.count ? ojson(v) : ojson(nullptr); };
   return {{"frames", s.count},      {"mean_ms", value(s.mean)}, {"median_ms", value(s.median)},
-          {"min_ms", value(s.min)}, {"max_ms", value(s.max)},   {"total_ms", s.total}};
+          {"min_ms", value(s.min)}, {"max_ms", value(s.max)},   {"total_ms", value(s.total)}};
 }
 
 ojson itemsJson(const std::vector<TimedItem>& items) {
@@ -157,6 +157,8 @@ ojson summaryJson(const RunReport& r) {
   j["params"] = r.params ? paramsJson(*r.params) : ojson(nullptr);
   j["timing"] = {{"mode", r.timing == TimingMode::sync ? "sync" : "events"},
                  {"warmup_frames", r.warmupFrames}};
+  j["tracking_failed"] = r.trackingFailed;
+  j["warnings"] = r.warnings;
   j["frames"] = framesJson(r);
   const TimingSummary measured = summarizeTiming(r.layout, r.frames, false);
   j.update(timingJson(measured));
@@ -199,13 +201,10 @@ void printAccuracy(std::ostream& out, const AccuracyReport& acc) {
 
 }  // namespace
 
-void printRunTable(std::ostream& out, const RunReport& r) {
-  const TimingSummary t = summarizeTiming(r.layout, r.frames, false);
+namespace {
+
+void printTimingTable(std::ostream& out, const RunReport& r, const TimingSummary& t) {
   const double computationTotal = t.computation.total;
-  out << fmt::format("{} on {} ({}), {}\n", r.set, r.backend, r.device ? r.device->name : "no device",
-                     r.datasetDescription);
-  out << fmt::format("{} frames measured, {} warm-up; timing: {}\n", t.frames, r.frames.size() - t.frames,
-                     r.timing == TimingMode::sync ? "sync" : "events");
   out << fmt::format("  {:<17} {:>7} {:>9} {:>9} {:>9} {:>7}\n", "kernel", "calls", "mean ms", "median ms",
                      "max ms", "share");
   for (const auto& k : t.kernels)
@@ -220,9 +219,26 @@ void printRunTable(std::ostream& out, const RunReport& r) {
   printTimingRow(out, "computation", "", t.computation, computationTotal);
   printTimingRow(out, "host wall", "", t.hostWall, 0);
   out << "  (times per frame in which the kernel or stage ran; * = not part of the computation)\n";
-  if (t.frames > 0 && t.computation.mean > 0 && t.hostWall.mean > 0)
+  if (t.computation.mean > 0 && t.hostWall.mean > 0)
     out << fmt::format("fps: {:.2f} by computation, {:.2f} by host wall time\n", 1000.0 / t.computation.mean,
                        1000.0 / t.hostWall.mean);
+}
+
+}  // namespace
+
+void printRunTable(std::ostream& out, const RunReport& r) {
+  const TimingSummary t = summarizeTiming(r.layout, r.frames, false);
+  out << fmt::format("{} on {} ({}), {}\n", r.set, r.backend, r.device ? r.device->name : "no device",
+                     r.datasetDescription);
+  out << fmt::format("{} frames measured, {} warm-up; timing: {}\n", t.frames, r.frames.size() - t.frames,
+                     r.timing == TimingMode::sync ? "sync" : "events");
+  if (t.frames > 0)
+    printTimingTable(out, r, t);
+  else if (r.frames.empty())
+    out << "no frames measured: the dataset gave none\n";
+  else
+    out << fmt::format("no frames measured: all {} processed frames were warm-up (--warmup {})\n",
+                       r.frames.size(), r.warmupFrames);
   size_t tracked = 0, integrated = 0;
   for (const auto& f : r.frames) {
     tracked += f.tracked;

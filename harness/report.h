@@ -52,13 +52,15 @@ struct RunReport {
   KernelSetLayout layout;
   std::vector<FrameRecord> frames;
   AccuracyReport accuracy;
+  // Results that exist but mislead: most frames not tracked means the trajectory (and so its ATE)
+  // shows a lost camera, not the algorithm's accuracy.
+  bool trackingFailed = false;
+  std::vector<std::string> warnings;
 };
 
 nlohmann::ordered_json summaryJson(const RunReport& report);
 // summary.json, atomically (written next to it, then renamed). Throws Error.
 void writeSummary(const std::string& path, const RunReport& report);
-// Writes text to `path` atomically. Throws Error naming the file.
-void writeFileAtomic(const std::string& path, const std::string& text);
 
 // The end-of-run table: per kernel calls, mean/median/max ms per frame and share of the computation,
 // stage totals, fps, frames tracked, ATE and RPE.
