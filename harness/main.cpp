@@ -1,14 +1,22 @@
 // slamperf's entry point: everything is in the harness library (cli.h); here only errors become
-// one line on stderr and exit code 2.
+// one line on stderr and an exit code: 2 for bad input, 128 + the signal's number for an interrupt
+// (as a shell reports a process the signal killed), 1 for an internal error.
 #include <cstdio>
 #include <new>
 
 #include "cli.h"
 #include "common/device.h"
+#include "interrupt.h"
 
 int main(int argc, char** argv) {
+  slamperf::installInterruptHandlers();
   try {
-    return slamperf::runCommandLine(argc, argv);
+    const int status = slamperf::runCommandLine(argc, argv);
+    slamperf::stopIfInterrupted();  // a command that finished anyway still reports the interrupt
+    return status;
+  } catch (const slamperf::Interrupted& e) {
+    std::fprintf(stderr, "slamperf: %s\n", e.what());
+    return 128 + e.signal();
   } catch (const slamperf::Error& e) {
     std::fprintf(stderr, "slamperf: error: %s\n", e.what());
   } catch (const std::bad_alloc&) {
