@@ -77,6 +77,22 @@ Params fromParams(const ParamSet& p) {
   return k;
 }
 
+MemoryNeeds memoryNeeds(const Params& params, uint2 inputSize) {
+  const uint3 r = params.volumeResolution;
+  MemoryNeeds needs;
+  needs.volumeBytes = sizeof(short2) * size_t(r.x) * r.y * r.z;
+  const size_t input = size_t(inputSize.x) * inputSize.y;
+  const size_t compute = input / (size_t(params.computeSizeRatio) * params.computeSizeRatio);
+  // As Pipeline allocates them: the raw input, the metric depth, per pyramid level a depth, vertex,
+  // normal and track image, the reference vertices and normals, and three renders.
+  size_t pyramid = 0;
+  for (size_t l = 0; l < params.pyramidIterations.size(); ++l)
+    pyramid += (compute >> (2 * l)) * (sizeof(float) + 2 * sizeof(float3) + sizeof(TrackData));
+  const size_t perComputePixel = sizeof(float) + 2 * sizeof(float3) + 3 * sizeof(uchar4);
+  needs.imageBytes = input * sizeof(uint16_t) + compute * perComputePixel + pyramid;
+  return needs;
+}
+
 std::vector<float> gaussianTaps(int radius, float sigmaPixels) {
   std::vector<float> taps(2 * radius + 1);
   for (int i = 0; i < int(taps.size()); ++i) {

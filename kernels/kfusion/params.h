@@ -2,6 +2,7 @@
 // Defaults are SLAMBench's KFusion defaults.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <vector>
 
@@ -30,6 +31,14 @@ struct Params {
 
 std::vector<ParamSpec> paramSpecs();
 Params fromParams(const ParamSet& params);
+
+// What a pipeline of these parameters allocates for input images of `inputSize`, so that a run can
+// check it against the memory there is before allocating any of it.
+struct MemoryNeeds {
+  size_t volumeBytes = 0;  // the TSDF volume: one short2 per voxel
+  size_t imageBytes = 0;   // input, pyramid, reference and render images
+};
+MemoryNeeds memoryNeeds(const Params& params, uint2 inputSize);
 
 // The spatial Gaussian of the bilateral filter, 2 * radius + 1 taps.
 std::vector<float> gaussianTaps(int radius, float sigmaPixels);
