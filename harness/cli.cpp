@@ -52,6 +52,8 @@ void addRunCommand(CLI::App& app, RunArguments& args) {
   run->add_option("--warmup,-w", args.warmup,
                   "leading frames run and recorded, but kept out of the statistics");
   run->add_option("--out,-o", o.out, "run folder (default: results/<set>-<backend>-<UTC time>)");
+  run->add_flag("--force", o.force,
+                "replace a previous run in the --out folder (its files go once the new run has results)");
   run->add_option("--device", args.device,
                   "GPU backends' device: an index or part of its name (as --param device=...; see `slamperf list`)");
   run->add_flag("--sync", o.sync, "time kernels with a device synchronisation after each (as SLAMBench)");

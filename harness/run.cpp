@@ -2,9 +2,8 @@
 
 #include <unistd.h>
 
-#include <atomic>
+#include <algorithm>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -14,12 +13,15 @@
 
 #include "config.h"
 #include "datasets/dataset.h"
+#include "host_memory.h"
 #include "image_io.h"
+#include "interrupt.h"
 #include "kfusion/pipeline.h"
 #include "machine.h"
 #include "profile.h"
 #include "registry.h"
 #include "report.h"
+#include "run_folder.h"
 
 namespace slamperf {
 namespace fs = std::filesystem;
@@ -98,8 +100,6 @@ ResolvedRun resolveRun(const RunOptions& options) {
 
 namespace {
 
-// ---- the run folder -----------------------------------------------------------------------------
-
 std::string defaultOutDir(const std::string& set, const std::string& backend) {
   const std::string base = fmt::format("results/{}-{}-{}", set, backend, utcNow("%Y%m%d-%H%M%S"));
   std::string dir = base;
@@ -107,46 +107,11 @@ std::string defaultOutDir(const std::string& set, const std::string& backend) {
   return dir;
 }
 
-// Creates the folder; a previous run's files in it are removed so that nothing stale survives.
-void prepareOutDir(const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    throw Error(fmt::format("{}: cannot create the run folder: {}", dir, ec ? ec.message() : "not a folder"));
-  const bool previousRun =
-      fs::exists(fs::path(dir) / "summary.json") || fs::exists(fs::path(dir) / "frames.csv");
-  if (!previousRun) return;
-  for (const char* name : {"summary.json", "frames.csv", "trajectory.txt"})
-    fs::remove(fs::path(dir) / name, ec);
-  fs::remove_all(fs::path(dir) / "renders", ec);
+bool runsOnGpu(const std::string& backend) {
+  for (const auto& b : listBackends())
+    if (b.name == backend) return b.gpu;
+  return false;
 }
-
-// ---- interruption -----------------------------------------------------------------------------------
-
-std::atomic<int> gSignal{0};
-extern "C" void onSignal(int signal) { gSignal = signal; }
-
-// Ctrl-C (or a kill) ends the run after the current frame, so its results are still written.
-class InterruptGuard {
- public:
-  InterruptGuard() {
-    gSignal = 0;
-    previousInt_ = std::signal(SIGINT, onSignal);
-    previousTerm_ = std::signal(SIGTERM, onSignal);
-  }
-  ~InterruptGuard() {
-    std::signal(SIGINT, previousInt_);
-    std::signal(SIGTERM, previousTerm_);
-  }
-  void check() const {
-    if (const int s = gSignal)
-      throw Error(fmt::format("interrupted by signal {} ({})", s, s == SIGINT ? "SIGINT" : "SIGTERM"));
-  }
-
- private:
-  void (*previousInt_)(int);
-  void (*previousTerm_)(int);
-};
 
 // ---- progress ---------------------------------------------------------------------------------------
 
@@ -180,16 +145,22 @@ class ProgressLine {
 
 // ---- one run ----------------------------------------------------------------------------------------
 
+// Fewer tracked frames than this share of those tracking ran on (after the first) mark the run's
+// trajectory and accuracy as describing a lost camera.
+constexpr double kMinTrackedShare = 0.5;
+// Ground truth is written for the processed frames' time span, widened by the association window.
+constexpr double kGroundTruthMargin = 0.02;
+
 class RunSession {
  public:
-  RunSession(ResolvedRun run, const RunOptions& options, std::string outDir)
+  RunSession(ResolvedRun run, const RunOptions& options, RunFolder& folder)
       : run_(std::move(run)),
         options_(options),
-        outDir_(std::move(outDir)),
+        folder_(folder),
         progress_(!options.quiet && isatty(STDERR_FILENO)) {
     report_.set = run_.set;
     report_.backend = run_.backend;
-    report_.outDir = outDir_;
+    report_.outDir = folder_.dir();
     report_.machine = machineInfo();
     report_.build = buildInfo();
     report_.startedUtc = utcNow();
@@ -202,12 +173,15 @@ class RunSession {
     report_.layout = kfusionLayout();
   }
 
-  // Runs to the end or the first error; either way the folder is complete afterwards.
+  // Runs to the end, the first error or an interrupt; either way the folder is complete afterwards,
+  // unless it still holds the previous run (--force and a failure before this run had results).
   void execute() {
     const Clock::time_point start = Clock::now();
     try {
-      csv_ = std::make_unique<FramesCsv>(path("frames.csv"), report_.layout);
+      if (!folder_.holdsPreviousRun()) startWriting();  // a fresh folder records even a failed set-up
       setUp();
+      stopIfInterrupted();
+      if (!csv_) startWriting();  // --force: the previous run makes way only now that this one is set up
       processFrames();
       report_.status = "complete";
     } catch (const std::exception& e) {
@@ -215,7 +189,7 @@ class RunSession {
       report_.error = e.what();
       progress_.clear();
       report_.elapsedS = msSince(start) / 1000;
-      finishQuietly();
+      if (csv_) finishQuietly();
       throw;
     }
     report_.elapsedS = msSince(start) / 1000;
@@ -225,7 +199,18 @@ class RunSession {
   const RunReport& report() const { return report_; }
 
  private:
-  std::string path(const std::string& name) const { return (fs::path(outDir_) / name).string(); }
+  std::string path(const std::string& name) const { return folder_.path(name); }
+
+  // From here on the folder is this run's: the previous run's files (with --force) make way.
+  void startWriting() {
+    folder_.removePreviousRun();
+    csv_ = std::make_unique<FramesCsv>(path("frames.csv"), report_.layout);
+    if (options_.renders) {
+      std::error_code ec;
+      fs::create_directories(path("renders"), ec);
+      if (ec) throw Error(fmt::format("{}: cannot create folder: {}", path("renders"), ec.message()));
+    }
+  }
 
   void setUp() {
     dataset_ = openRgbdDataset(run_.dataset);
@@ -242,15 +227,25 @@ class RunSession {
                       run_.dataset));
     report_.camera = camera;
     report_.cameraSource = params.camera ? "parameter camera" : "dataset";
+    if (!runsOnGpu(run_.backend)) checkHostMemory(params);
     kernels_ = makeKFusionKernels(run_.backend, run_.params);
     report_.device = kernels_->device().info();
     timer_ = kernels_->device().makeTimer(kfusion::kKernelCount, report_.timing);
     pipeline_ = std::make_unique<kfusion::Pipeline>(*kernels_, params, inputSize_, *camera, *timer_);
-    if (options_.renders) {
-      std::error_code ec;
-      fs::create_directories(path("renders"), ec);
-      if (ec) throw Error(fmt::format("{}: cannot create folder: {}", path("renders"), ec.message()));
-    }
+  }
+
+  // A CPU backend's buffers are host memory; a GPU backend's are on the device, whose free memory
+  // the backends do not report (an allocation there fails with the driver's error).
+  void checkHostMemory(const kfusion::Params& params) const {
+    const kfusion::MemoryNeeds needs = kfusion::memoryNeeds(params, inputSize_);
+    const std::optional<HostMemory> host = availableHostMemory();
+    if (!host || needs.volumeBytes + needs.imageBytes <= host->availableBytes) return;
+    const std::vector<int> resolution = run_.params.integers("volume.resolution");
+    const bool cube = resolution[0] == resolution[1] && resolution[1] == resolution[2];
+    throw Error(fmt::format(
+        "volume.resolution={} needs {} of host memory for the TSDF volume and {} for images; {} are available ({})",
+        cube ? std::to_string(resolution[0]) : run_.params.text("volume.resolution"), formatBytes(needs.volumeBytes),
+        formatBytes(needs.imageBytes), formatBytes(host->availableBytes), host->limitedBy));
   }
 
   std::optional<size_t> expectedFrames() const {
@@ -260,12 +255,11 @@ class RunSession {
   }
 
   void processFrames() {
-    InterruptGuard interrupt;
     const std::optional<size_t> total = expectedFrames();
     RgbdFrame frame;
     double wallTotal = 0;
     while (!run_.frames || report_.frames.size() < *run_.frames) {
-      interrupt.check();
+      stopIfInterrupted();
       const Clock::time_point readStart = Clock::now();
       if (!dataset_->next(frame)) break;
       const double readMs = msSince(readStart);
@@ -320,11 +314,71 @@ class RunSession {
     }
   }
 
+  // Ground truth as the accuracy uses it: the dataset's, else what its frames carried.
+  const Trajectory& groundTruth() const {
+    if (dataset_ && !dataset_->groundTruth().empty()) return dataset_->groundTruth();
+    return frameGroundTruth_;
+  }
+
+  // The ground-truth poses over the processed frames, so that other tools (TUM's, evo) can
+  // evaluate trajectory.txt against a run folder alone, synthetic runs included.
+  Trajectory groundTruthOfRun() const {
+    Trajectory span;
+    if (estimate_.empty()) return span;
+    const auto earlier = [](const StampedPose& a, const StampedPose& b) { return a.time < b.time; };
+    const auto [first, last] = std::minmax_element(estimate_.begin(), estimate_.end(), earlier);
+    for (const StampedPose& pose : groundTruth())
+      if (pose.time >= first->time - kGroundTruthMargin && pose.time <= last->time + kGroundTruthMargin)
+        span.push_back(pose);
+    return span;
+  }
+
+  void evaluate() {
+    if (!dataset_) {
+      report_.accuracy.ateUnavailable = report_.accuracy.rpeUnavailable =
+          "not evaluated: the run stopped before its dataset and ground truth were read (see error)";
+    } else {
+      report_.accuracy = evaluateAccuracy(groundTruth(), estimate_);
+    }
+    checkTracking();
+  }
+
+  // Frame 0 is tracked by definition; of the later frames tracking ran on (every tracking_rate-th),
+  // most must be tracked for the trajectory to say anything about the algorithm.
+  void checkTracking() {
+    const size_t rate = size_t(run_.params.integer("tracking_rate"));
+    size_t attempted = 0, tracked = 0;
+    for (const FrameRecord& f : report_.frames)
+      if (f.frame > 0 && f.frame % rate == 0) {
+        ++attempted;
+        tracked += f.tracked;
+      }
+    if (attempted == 0 || double(tracked) >= kMinTrackedShare * double(attempted)) return;
+    report_.trackingFailed = true;
+    report_.warnings.push_back(fmt::format(
+        "tracking failed on most frames: {} of the {} frames after the first that tracking ran on were "
+        "tracked; the trajectory and its accuracy show a lost camera, not the algorithm (check the camera, "
+        "icp.* and volume.* parameters)",
+        tracked, attempted));
+  }
+
+  // Every file is attempted, so that one that cannot be written costs only itself; the first error
+  // is thrown after.
   void finish() {
-    writeTumTrajectory(path("trajectory.txt"), estimate_);
-    const Trajectory& datasetTruth = dataset_ ? dataset_->groundTruth() : frameGroundTruth_;
-    report_.accuracy = evaluateAccuracy(datasetTruth.empty() ? frameGroundTruth_ : datasetTruth, estimate_);
-    writeSummary(path("summary.json"), report_);
+    evaluate();
+    std::optional<Error> firstError;
+    auto attempt = [&](const auto& write) {
+      try {
+        write();
+      } catch (const Error& e) {
+        if (!firstError) firstError = e;
+      }
+    };
+    attempt([&] { writeTumTrajectory(path("trajectory.txt"), estimate_); });
+    const Trajectory truth = groundTruthOfRun();
+    if (!truth.empty()) attempt([&] { writeTumTrajectory(path("groundtruth.txt"), truth); });
+    attempt([&] { writeSummary(path("summary.json"), report_); });
+    if (firstError) throw *firstError;
   }
 
   // After a failure: write what there is; a second error must not hide the first.
@@ -338,7 +392,7 @@ class RunSession {
 
   ResolvedRun run_;
   const RunOptions& options_;
-  std::string outDir_;
+  RunFolder& folder_;
   RunReport report_;
   ProgressLine progress_;
   std::unique_ptr<FramesCsv> csv_;
@@ -350,22 +404,31 @@ class RunSession {
   Trajectory estimate_, frameGroundTruth_;
 };
 
+void printWarnings(const RunReport& report) {
+  for (const std::string& warning : report.warnings)
+    std::fprintf(stderr, "slamperf: warning: %s\n", warning.c_str());
+}
+
 }  // namespace
 
 RunResult runBenchmark(const RunOptions& options, std::ostream& console) {
   ResolvedRun run = resolveRun(options);
-  const std::string outDir = options.out.empty() ? defaultOutDir(run.set, run.backend) : options.out;
-  prepareOutDir(outDir);
-  RunSession session(std::move(run), options, outDir);
+  stopIfInterrupted();
+  RunFolder folder(options.out.empty() ? defaultOutDir(run.set, run.backend) : options.out, options.force);
+  RunSession session(std::move(run), options, folder);
   try {
     session.execute();
   } catch (...) {
-    console << fmt::format("run folder (failed run): {}\n", outDir) << std::flush;
+    console << (folder.holdsPreviousRun()
+                    ? fmt::format("run folder: {} (unchanged: it still holds the previous run)\n", folder.dir())
+                    : fmt::format("run folder (failed run): {}\n", folder.dir()))
+            << std::flush;
     throw;
   }
   if (!options.quiet) printRunTable(console, session.report());
-  console << fmt::format("run folder: {}\n", outDir) << std::flush;
-  return {outDir, session.report().frames.size()};
+  console << fmt::format("run folder: {}\n", folder.dir()) << std::flush;
+  printWarnings(session.report());
+  return {folder.dir(), session.report().frames.size()};
 }
 
 }  // namespace slamperf

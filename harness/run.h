@@ -1,12 +1,15 @@
 // `slamperf run`: the benchmark driver. It resolves the run's settings (command line over configs
-// over defaults), then reads the dataset frame by frame, drives the set's pipeline, records every
-// kernel's time per frame and writes the run folder as it goes:
-//   frames.csv      one row per frame, appended and flushed as each finishes
-//   trajectory.txt  the estimated poses in TUM format, written at the end (also on error)
-//   summary.json    settings, machine, device, build, statistics, accuracy; written at the end
-//   renders/        PNGs of the render images, with --renders
-// A failure after the folder exists still writes everything processed so far, with summary.json's
-// status "failed" and the error, then throws the error on.
+// over defaults), claims the run folder (run_folder.h), then reads the dataset frame by frame,
+// drives the set's pipeline, records every kernel's time per frame and writes the run folder as it
+// goes:
+//   frames.csv       one row per frame, appended and flushed as each finishes
+//   trajectory.txt   the estimated poses in TUM format, written at the end (also on error)
+//   groundtruth.txt  the dataset's ground truth over the processed frames, when it has one
+//   summary.json     settings, machine, device, build, statistics, accuracy, warnings; at the end
+//   renders/         PNGs of the render images, with --renders
+// A failure after the folder is taken over still writes everything processed so far, with
+// summary.json's status "failed" and the error, then throws the error on. An interrupt (Ctrl-C,
+// SIGTERM, SIGHUP; interrupt.h) ends the run the same way at the next frame boundary.
 #pragma once
 
 #include <cstddef>
@@ -28,6 +31,7 @@ struct RunOptions {
   std::optional<size_t> frames;      // frames to process, warm-up included; empty: a config's, else all
   std::optional<size_t> warmup;      // leading frames kept out of the statistics; empty: a config's, else 0
   std::string out;                   // the run folder; empty: results/<set>-<backend>-<UTC yyyymmdd-HHMMSS>
+  bool force = false;                // replace a previous run in `out` (once the new one has results)
   bool sync = false;                 // time with a device synchronisation after each kernel
   bool renders = false;              // write the render images of each rendered frame
   bool quiet = false;                // no progress line and no table
