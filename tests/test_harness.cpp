@@ -1,12 +1,8 @@
 // The slamperf program: config and --param parsing, the run folder of a short run, and every kind
 // of bad input run through the real binary (exit code 2, one line naming the file/line or key,
 // and for a failure mid-run the frames before it written out).
-#include <stdlib.h>
-#include <sys/wait.h>
-
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -24,102 +20,14 @@
 #include "registry.h"
 #include "report.h"
 #include "run.h"
+#include "run_support.h"
 #include "trajectory.h"
 
 namespace slamperf {
 namespace {
 namespace fs = std::filesystem;
 
-// Text contains part (gmock's HasSubstr, without linking gmock).
-::testing::AssertionResult contains(const std::string& text, const std::string& part) {
-  if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "'" << part << "' not in: " << text;
-}
-#define EXPECT_CONTAINS(text, part) EXPECT_TRUE(contains(text, part))
-
-// ---- helpers ----------------------------------------------------------------------------------------
-
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "slamperf_test_XXXXXX").string();
-    if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
-
-std::string readText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-void writeText(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-}
-
-std::vector<std::string> lines(const std::string& text) {
-  std::vector<std::string> result;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) result.push_back(line);
-  return result;
-}
-
-std::vector<std::string> split(const std::string& line, char separator) {
-  std::vector<std::string> fields;
-  std::istringstream in(line);
-  for (std::string field; std::getline(in, field, separator);) fields.push_back(field);
-  return fields;
-}
-
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
-
-struct Outcome {
-  int exitCode = -1;
-  std::string out, err;
-};
-
-// Runs the slamperf binary with `args` (shell words, already quoted where needed), in `cwd` if given.
-Outcome runSlamperf(const std::string& args, const TempDir& dir, const std::string& cwd = "") {
-  const std::string out = dir / "stdout.txt", err = dir / "stderr.txt";
-  const std::string command = (cwd.empty() ? "" : "cd " + quoted(cwd) + " && ") + quoted(SLAMPERF_BINARY) +
-                              " " + args + " >" + quoted(out) + " 2>" + quoted(err);
-  const int status = std::system(command.c_str());
-  Outcome o;
-  o.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  o.out = readText(out);
-  o.err = readText(err);
-  return o;
-}
-
-// A bad-input run: exit code 2 and exactly one line on stderr, `slamperf: error: ...`.
-void expectUserError(const Outcome& o) {
-  EXPECT_EQ(o.exitCode, 2) << o.err;
-  EXPECT_EQ(o.err.rfind("slamperf: error: ", 0), 0u) << o.err;
-  EXPECT_EQ(lines(o.err).size(), 1u) << o.err;
-}
-
-std::string errorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-// A small, fast run: 160x120 synthetic frames, a 64^3 volume.
-const char* const kSmallRun = "--dataset synthetic:room,width=160,height=120 --param volume.resolution=64";
+using namespace slamperf::test;
 
 // ---- configs ----------------------------------------------------------------------------------------
 
@@ -523,32 +431,6 @@ TEST(BadInput, MissingDatasetWritesAFailedSummary) {
   EXPECT_EQ(lines(readText(dir / "run/frames.csv")).size(), 1u);  // the header only
 }
 
-// A small TUM folder: 64x48 depth of a tilted plane, frames at 30 Hz; returns the folder.
-std::string writeTumFolder(const TempDir& dir, int frames) {
-  const std::string tum = dir / "tum";
-  fs::create_directories(tum + "/depth");
-  fs::create_directories(tum + "/rgb");
-  std::ofstream depthList(tum + "/depth.txt"), rgbList(tum + "/rgb.txt");
-  depthList << "# depth maps\n# file: 'test'\n# timestamp filename\n";
-  rgbList << "# color images\n# file: 'test'\n# timestamp filename\n";
-  const uint2 size = {64, 48};
-  std::vector<uint16_t> depth(size.x * size.y);
-  std::vector<uint8_t> rgb(size.x * size.y * 3, 128);
-  for (int f = 0; f < frames; ++f) {
-    for (unsigned y = 0; y < size.y; ++y)
-      for (unsigned x = 0; x < size.x; ++x)
-        depth[y * size.x + x] = uint16_t(5000 + 20 * x + 10 * y);  // 1 m + tilt
-    const std::string t = fmt::format("{:.6f}", 1000 + f / 30.0);
-    writeDepthPng(fmt::format("{}/depth/{}.png", tum, t), depth.data(), size);
-    writePng(fmt::format("{}/rgb/{}.png", tum, t), rgb.data(), size, 3);
-    depthList << t << " depth/" << t << ".png\n";
-    rgbList << t << " rgb/" << t << ".png\n";
-  }
-  return tum;
-}
-
-const char* const kTumCamera = " --param camera=52.5,52.5,31.5,23.5 --param volume.resolution=32";
-
 TEST(BadInput, ListedFileMissingMidRunKeepsTheFramesBefore) {
   TempDir dir;
   const std::string tum = writeTumFolder(dir, 5);
@@ -585,10 +467,10 @@ TEST(BadInput, WrongImageSizeAndDepthFormatMidRun) {
 
   const std::vector<uint8_t> eightBit(64 * 48, 50);
   writePng(second, eightBit.data(), {64, 48}, 1);  // 8-bit: not a depth image
-  o = runSlamperf("run --dataset tum:" + quoted(tum) + kTumCamera + " --out " + quoted(dir / "run"), dir);
+  o = runSlamperf("run --dataset tum:" + quoted(tum) + kTumCamera + " --out " + quoted(dir / "run8"), dir);
   expectUserError(o);
   EXPECT_CONTAINS(o.err, "16-bit");
-  EXPECT_EQ(nlohmann::json::parse(readText(dir / "run/summary.json"))["status"], "failed");
+  EXPECT_EQ(nlohmann::json::parse(readText(dir / "run8/summary.json"))["status"], "failed");
 }
 
 // SLAMBench .raw frames of 64x48 (the same tilted plane).
@@ -621,6 +503,7 @@ TEST(BadInput, DatasetWithoutIntrinsicsNeedsTheCameraParameter) {
   const nlohmann::json s = nlohmann::json::parse(readText(dir / "ok/summary.json"));
   EXPECT_EQ(s["dataset"]["camera"]["source"], "parameter camera");
   EXPECT_TRUE(s["accuracy"].contains("ate_unavailable"));  // .raw has no ground truth
+  EXPECT_FALSE(fs::exists(dir / "ok/groundtruth.txt"));
 }
 
 TEST(BadInput, TruncatedRawFileKeepsTheWholeFrames) {
