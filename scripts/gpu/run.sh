@@ -248,7 +248,8 @@ stage_runs() {
 # Bytes integrate and raycast move in DRAM, from the hardware counters (the card's clocks left as
 # they are: --clock-control none): launches 10 to 19 of the two kernels, frames 5 to 9 of 12. Once
 # per cuda.integrate mode (SLAMPERF_GPU_NCU_INTEGRATE narrows them): culled (integrateKernel, files
-# ncu-r<ratio>) and sweep (integrateSweepKernel, ncu-sweep-r<ratio>).
+# ncu-r<ratio>) and sweep (integrateSweepKernel, ncu-sweep-r<ratio>). The runs' folders are
+# replaced (--force) when the stage runs again.
 stage_ncu() {
   have_data || return 0
   command -v ncu >/dev/null || { record ncu "MISSING ncu"; return 1; }
@@ -263,7 +264,7 @@ stage_ncu() {
         "$bin" run kfusion --backend cuda --dataset "tum:$tum" --frames 12 --param compute_size_ratio="$ratio" \
         --param volume.size=4.8 --param integration_rate=1 --param rendering_rate=4 \
         --param camera=517.3,516.5,318.6,255.3 --param cuda.integrate="$integrate" --out "$results/runs/$name" \
-        --quiet
+        --force --quiet
     done
   done
 }
