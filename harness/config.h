@@ -30,7 +30,8 @@ struct ConfigFile {
 };
 
 // Reads and checks a config's structure. Any unknown top-level key, a value of the wrong kind, or a
-// YAML syntax error throws slamperf::Error naming "file:line" (1-based).
+// YAML syntax error throws slamperf::Error naming "file:line" (1-based); a file that cannot be read
+// (missing, a directory, unreadable) throws naming it with the system's reason.
 ConfigFile loadConfigFile(const std::string& path);
 // The same from text (`path` only names it in errors).
 ConfigFile parseConfigText(const std::string& text, const std::string& path);

@@ -9,7 +9,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -121,10 +123,18 @@ TEST(BadInputOut, UnwritableFolderFailsBeforeComputingWithTheReason) {
   expectUserError(o);
   EXPECT_CONTAINS(o.err, dir / "file/run: cannot create the run folder: Not a directory");
   EXPECT_EQ(o.out, "");  // nothing ran
-  if (!fs::is_directory("/sys/kernel")) GTEST_SKIP() << "no /sys here";
+  // sysfs says EACCES, or EROFS where a container mounts it read-only: whatever this test is told.
+  if (!fs::is_directory("/sys/kernel")) GTEST_SKIP() << "no /sys/kernel here";
+  const int probe = open("/sys/kernel/slamperf-test", O_WRONLY | O_CREAT | O_EXCL, 0644);
+  if (probe >= 0) {
+    close(probe);
+    unlink("/sys/kernel/slamperf-test");
+    GTEST_SKIP() << "/sys/kernel is writable here";
+  }
+  const std::string reason = std::strerror(errno);
   o = runSlamperf(kTinyRun + " --out /sys/kernel", dir);
   expectUserError(o);
-  EXPECT_CONTAINS(o.err, "/sys/kernel: cannot write in the run folder: Permission denied");
+  EXPECT_CONTAINS(o.err, "/sys/kernel: cannot write in the run folder: " + reason);
 }
 
 // ---- 8: a full disk ------------------------------------------------------------------------------------
@@ -217,9 +227,10 @@ bool waitUntil(const std::function<bool()>& done) {
   return false;
 }
 
-const std::vector<std::string> kLongRun = {"run", "kfusion", "--backend", "cpp", "--dataset",
-                                           "synthetic:room,width=64,height=48", "--param", "volume.resolution=32",
-                                           "--quiet"};
+// Longer than any test waits: it ends only by the signal.
+const std::vector<std::string> kLongRun = {"run",       "kfusion", "--backend", "cpp", "--dataset",
+                                           "synthetic:room,width=64,height=48,frames=100000",
+                                           "--param",   "volume.resolution=32", "--quiet"};
 
 // The run stopped where the signal found it, with a complete folder and exit 128 + signal.
 void expectInterrupted(const Outcome& o, const std::string& runDir, int signal, const char* name) {
