@@ -2,7 +2,21 @@
 
 #include <cmath>
 
+#include "kfusion/kernels.h"
+
 namespace slamperf::kfusion {
+
+namespace {
+
+// A zero or negative focal length projects every point onto one pixel or mirrors the image: the
+// run would go ahead and report an accuracy that means nothing.
+std::string positiveFocalLengths(const std::vector<double>& camera) {
+  if (camera.size() == 4 && !(camera[0] > 0 && camera[1] > 0))
+    return "the focal lengths fx and fy (the first two numbers) must be above 0";
+  return "";
+}
+
+}  // namespace
 
 std::vector<ParamSpec> paramSpecs() {
   using T = ParamType;
@@ -29,7 +43,7 @@ std::vector<ParamSpec> paramSpecs() {
       {"near_plane", T::real, "0.4", 0, 100, "raycast and render near plane (m)"},
       {"far_plane", T::real, "4", 0, 100, "raycast and render far plane (m)"},
       {"camera", T::reals, "", -100000, 100000,
-       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}},
+       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}, positiveFocalLengths},
   };
 }
 
@@ -61,6 +75,22 @@ Params fromParams(const ParamSet& p) {
   const auto cam = p.reals("camera");
   if (cam.size() == 4) k.camera = Intrinsics{float(cam[0]), float(cam[1]), float(cam[2]), float(cam[3])};
   return k;
+}
+
+MemoryNeeds memoryNeeds(const Params& params, uint2 inputSize) {
+  const uint3 r = params.volumeResolution;
+  MemoryNeeds needs;
+  needs.volumeBytes = sizeof(short2) * size_t(r.x) * r.y * r.z;
+  const size_t input = size_t(inputSize.x) * inputSize.y;
+  const size_t compute = input / (size_t(params.computeSizeRatio) * params.computeSizeRatio);
+  // As Pipeline allocates them: the raw input, the metric depth, per pyramid level a depth, vertex,
+  // normal and track image, the reference vertices and normals, and three renders.
+  size_t pyramid = 0;
+  for (size_t l = 0; l < params.pyramidIterations.size(); ++l)
+    pyramid += (compute >> (2 * l)) * (sizeof(float) + 2 * sizeof(float3) + sizeof(TrackData));
+  const size_t perComputePixel = sizeof(float) + 2 * sizeof(float3) + 3 * sizeof(uchar4);
+  needs.imageBytes = input * sizeof(uint16_t) + compute * perComputePixel + pyramid;
+  return needs;
 }
 
 std::vector<float> gaussianTaps(int radius, float sigmaPixels) {
