@@ -14,6 +14,7 @@
 #include "config.h"
 #include "datasets/dataset.h"
 #include "host_memory.h"
+#include "memory_fit.h"
 #include "image_io.h"
 #include "interrupt.h"
 #include "kfusion/pipeline.h"
@@ -230,22 +231,23 @@ class RunSession {
     if (!runsOnGpu(run_.backend)) checkHostMemory(params);
     kernels_ = makeKFusionKernels(run_.backend, run_.params);
     report_.device = kernels_->device().info();
+    if (const std::optional<DeviceMemory> device = kernels_->device().memory())
+      checkFitsDevice(volumeSetting(), kfusion::memoryNeeds(params, inputSize_), *device, report_.device->name);
     timer_ = kernels_->device().makeTimer(kfusion::kKernelCount, report_.timing);
     pipeline_ = std::make_unique<kfusion::Pipeline>(*kernels_, params, inputSize_, *camera, *timer_);
   }
 
-  // A CPU backend's buffers are host memory; a GPU backend's are on the device, whose free memory
-  // the backends do not report (an allocation there fails with the driver's error).
+  // A CPU backend's buffers are host memory (OpenCL on a CPU device too); a device that reports its
+  // memory is checked against it as well, once it is open.
   void checkHostMemory(const kfusion::Params& params) const {
-    const kfusion::MemoryNeeds needs = kfusion::memoryNeeds(params, inputSize_);
-    const std::optional<HostMemory> host = availableHostMemory();
-    if (!host || needs.volumeBytes + needs.imageBytes <= host->availableBytes) return;
+    if (const std::optional<HostMemory> host = availableHostMemory())
+      checkFitsHost(volumeSetting(), kfusion::memoryNeeds(params, inputSize_), *host);
+  }
+
+  std::string volumeSetting() const {
     const std::vector<int> resolution = run_.params.integers("volume.resolution");
     const bool cube = resolution[0] == resolution[1] && resolution[1] == resolution[2];
-    throw Error(fmt::format(
-        "volume.resolution={} needs {} of host memory for the TSDF volume and {} for images; {} are available ({})",
-        cube ? std::to_string(resolution[0]) : run_.params.text("volume.resolution"), formatBytes(needs.volumeBytes),
-        formatBytes(needs.imageBytes), formatBytes(host->availableBytes), host->limitedBy));
+    return "volume.resolution=" + (cube ? std::to_string(resolution[0]) : run_.params.text("volume.resolution"));
   }
 
   std::optional<size_t> expectedFrames() const {

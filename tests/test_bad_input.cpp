@@ -26,6 +26,7 @@
 
 #include "files.h"
 #include "host_memory.h"
+#include "memory_fit.h"
 #include "run.h"
 #include "run_support.h"
 #include "trajectory.h"
@@ -438,6 +439,28 @@ TEST(BadInputMemory, VolumeBeyondTheMemoryLimitNamesTheParameterBeforeAllocating
   EXPECT_CONTAINS(message, "volume.resolution=1024 needs 4.3 GB of host memory for the TSDF volume and ");
   EXPECT_CONTAINS(message, "GB are available (under the address-space limit, RLIMIT_AS)");
   EXPECT_EQ(summaryOf(dir / "run")["error"], message);
+}
+
+// A GPU's memory cannot be exhausted here; the check it gets is tested on made-up figures.
+TEST(BadInputMemory, VolumeBeyondADevicesMemoryOrLargestBufferNamesTheParameter) {
+  const kfusion::MemoryNeeds needs{4294967296, 2000000};
+  EXPECT_NO_THROW(checkFitsDevice("volume.resolution=1024", needs, {80000000000, 80000000000, "test"}, "GPU"));
+  try {
+    checkFitsDevice("volume.resolution=1024", needs, {3000000000, 6000000000, "free (test)"}, "GPU");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(),
+                 "volume.resolution=1024 needs 4.3 GB of device memory for the TSDF volume and 2 MB for images; GPU "
+                 "has 3.0 GB (free (test))");
+  }
+  try {
+    checkFitsDevice("volume.resolution=1024", needs, {16000000000, 2000000000, "max alloc (test)"}, "GPU");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(),
+                 "volume.resolution=1024 needs one buffer of 4.3 GB for the TSDF volume; the largest GPU allocates is "
+                 "2.0 GB (max alloc (test))");
+  }
 }
 
 TEST(BadInputMemory, BytesReadAsPeopleWriteThem) {

@@ -251,6 +251,12 @@ DeviceInfo CudaDevice::info() const {
                       versionText(rt::driverVersion()), compiledArchitectures(), variant_)};
 }
 
+std::optional<slamperf::DeviceMemory> CudaDevice::memory() const {
+  rt::useDevice(context_->device());
+  const size_t free = rt::freeMemory("reading the device's free memory");
+  return slamperf::DeviceMemory{free, free, fmt::format("free on CUDA device {} (cudaMemGetInfo)", context_->device())};
+}
+
 std::unique_ptr<Buffer> CudaDevice::allocate(size_t bytes) {
   return std::make_unique<CudaBuffer>(context_, bytes);
 }

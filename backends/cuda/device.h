@@ -127,6 +127,7 @@ class CudaDevice final : public Device {
   std::unique_ptr<Buffer> allocate(size_t bytes) override;
   std::unique_ptr<KernelTimer> makeTimer(int kernels, TimingMode mode) override;
   void synchronize() override { context_->synchronize("synchronize"); }
+  std::optional<slamperf::DeviceMemory> memory() const override;
 
  private:
   std::shared_ptr<const Context> context_;

@@ -72,6 +72,12 @@ DeviceProperties properties(int device) {
   return d;
 }
 
+size_t freeMemory(const std::string& what) {
+  size_t free = 0, total = 0;
+  RT_CHECK(cudaMemGetInfo(&free, &total), what);
+  return free;
+}
+
 int runtimeVersion() {
   int v = 0;
   cudaRuntimeGetVersion(&v);

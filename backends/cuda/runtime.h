@@ -29,6 +29,8 @@ struct DeviceProperties {
 // The number of devices, or -1 with `error` set to why there are none visible.
 int deviceCount(std::string& error);
 DeviceProperties properties(int device);
+// cudaMemGetInfo on the current device: bytes free now.
+size_t freeMemory(const std::string& what);
 int runtimeVersion();  // e.g. 13000
 int driverVersion();
 // Makes `device` current for the calling thread if it is not already.

@@ -470,6 +470,13 @@ DeviceInfo OpenCLDevice::info() const {
                       d.divideSqrt())};
 }
 
+// OpenCL tells a device's memory in all, not what is free, and the largest buffer it allocates.
+std::optional<DeviceMemory> OpenCLDevice::memory() const {
+  const DeviceEntry& d = entry();
+  return DeviceMemory{d.globalMemory, d.maxAllocation,
+                      fmt::format("OpenCL device {}'s global memory and CL_DEVICE_MAX_MEM_ALLOC_SIZE", d.index)};
+}
+
 std::unique_ptr<Buffer> OpenCLDevice::allocate(size_t bytes) {
   return std::make_unique<DeviceBuffer>(queue_, bytes);
 }

@@ -191,6 +191,7 @@ class OpenCLDevice final : public Device {
   std::unique_ptr<Buffer> allocate(size_t bytes) override;
   std::unique_ptr<KernelTimer> makeTimer(int kernels, TimingMode mode) override;
   void synchronize() override { queue_->finish(); }
+  std::optional<DeviceMemory> memory() const override;
   Queue& queue() { return *queue_; }
   std::shared_ptr<Queue> sharedQueue() const { return queue_; }
   const DeviceEntry& entry() const { return queue_->context().device(); }

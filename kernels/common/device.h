@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -56,6 +57,14 @@ struct DeviceInfo {
   std::string description;  // compute units, memory, threads, ...
 };
 
+// What a device can still allocate, as its API reports it: bytes free (or in all, where the API
+// tells no more) and the largest single buffer; `source` says where the figures come from.
+struct DeviceMemory {
+  uint64_t availableBytes = 0;
+  uint64_t largestBuffer = 0;
+  std::string source;
+};
+
 class Device {
  public:
   virtual ~Device() = default;
@@ -63,6 +72,8 @@ class Device {
   virtual std::unique_ptr<Buffer> allocate(size_t bytes) = 0;
   virtual std::unique_ptr<KernelTimer> makeTimer(int kernels, TimingMode mode) = 0;
   virtual void synchronize() {}
+  // Nothing for a device whose buffers are plain host memory (the harness checks the host's).
+  virtual std::optional<DeviceMemory> memory() const { return std::nullopt; }
 };
 
 // A 2D image of T in backend memory.

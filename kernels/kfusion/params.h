@@ -40,7 +40,6 @@ struct MemoryNeeds {
 };
 MemoryNeeds memoryNeeds(const Params& params, uint2 inputSize);
 
-// The spatial Gaussian of the bilateral filter, 2 * radius + 1 taps.
 // The bilateral filter's spatial taps exp(-x^2 / (2 sigma^2)), x = -radius..radius. Taps below
 // kMinGaussianTap (2^-30 of the centre's) are 0, so that no product of two taps and a range term
 // is a denormal (see bilateralWeight).
