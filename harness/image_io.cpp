@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "common/device.h"
+#include "input_file.h"
 
 #ifdef SLAMPERF_HAVE_OPENCV
 #include <opencv2/core.hpp>
@@ -23,19 +24,57 @@
 namespace slamperf {
 namespace {
 
-using FilePtr = std::unique_ptr<FILE, int (*)(FILE*)>;
-
 std::string describeLayout(int bits, int channels, bool isFloat = false) {
   return fmt::format("{}-bit{}, {} channel{}", bits, isFloat ? " float" : "", channels,
                      channels == 1 ? "" : "s");
 }
 
-// A missing file gets its own message: it is the most common mistake and "cannot decode" hides it.
-void requireExists(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw Error(fmt::format("{}: image file does not exist", path));
-  if (std::filesystem::is_directory(path, ec)) {
-    throw Error(fmt::format("{}: is a directory, not an image", path));
+// The first bytes of an image file: the PNG signature and, in a PNG, the IHDR chunk that must
+// follow it (length, "IHDR", big-endian width and height).
+struct ImageHeader {
+  size_t bytesRead = 0;
+  bool png = false;
+  std::optional<uint2> size;  // from a PNG's IHDR
+};
+
+constexpr size_t kPngSignatureBytes = 8, kPngHeaderBytes = 24;
+
+uint32_t decodeBigEndian32(const png_byte* b) {
+  return uint32_t(b[0]) << 24 | uint32_t(b[1]) << 16 | uint32_t(b[2]) << 8 | uint32_t(b[3]);
+}
+
+// Reads the header and leaves `file` just after the PNG signature, where libpng expects it.
+ImageHeader readImageHeader(const std::string& path, FILE* file) {
+  png_byte bytes[kPngHeaderBytes] = {};
+  ImageHeader header;
+  header.bytesRead = std::fread(bytes, 1, sizeof bytes, file);
+  if (std::ferror(file)) throw Error(fmt::format("{}: read error: {}", path, std::strerror(errno)));
+  if (header.bytesRead == 0) throw Error(fmt::format("{}: empty file, not an image", path));
+  header.png = header.bytesRead >= kPngSignatureBytes && png_sig_cmp(bytes, 0, kPngSignatureBytes) == 0;
+  if (header.png && header.bytesRead == kPngHeaderBytes && std::memcmp(bytes + 12, "IHDR", 4) == 0) {
+    header.size = uint2{decodeBigEndian32(bytes + 16), decodeBigEndian32(bytes + 20)};
+  }
+  if (std::fseek(file, long(kPngSignatureBytes), SEEK_SET) != 0) {
+    throw Error(fmt::format("{}: cannot seek: {}", path, std::strerror(errno)));
+  }
+  return header;
+}
+
+// Before decoding (from the header) and after (what was decoded): the size the caller expects,
+// else at most kMaxImageSide a side.
+void requireSize(const std::string& path, uint2 size, std::optional<uint2> expected) {
+  if (expected) {
+    if (size.x > expected->x || size.y > expected->y) {
+      throw Error(fmt::format("{}: image too large: {}x{} (expected {}x{})", path, size.x, size.y,
+                              expected->x, expected->y));
+    }
+    if (size.x != expected->x || size.y != expected->y) {
+      throw Error(fmt::format("{}: wrong image size: {}x{} (expected {}x{})", path, size.x, size.y,
+                              expected->x, expected->y));
+    }
+  } else if (size.x > kMaxImageSide || size.y > kMaxImageSide) {
+    throw Error(fmt::format("{}: image too large: {}x{} (each side at most {})", path, size.x, size.y,
+                            kMaxImageSide));
   }
 }
 
@@ -118,22 +157,23 @@ bool decodePng(FILE* file, PngTarget target, DecodedPng& out, PngErrorState& err
   return true;
 }
 
-// Opens `path`, checks the PNG signature and decodes it.
-DecodedPng readPngFile(const std::string& path, PngTarget target) {
-  requireExists(path);
-  FilePtr file(std::fopen(path.c_str(), "rb"), std::fclose);
-  if (!file) throw Error(fmt::format("{}: cannot open for reading: {}", path, std::strerror(errno)));
-  png_byte signature[8] = {};
-  const size_t got = std::fread(signature, 1, sizeof signature, file.get());
-  if (got != sizeof signature || png_sig_cmp(signature, 0, sizeof signature) != 0) {
+// Opens `path`, checks the PNG signature and the size in its header, and decodes it.
+DecodedPng readPngFile(const std::string& path, PngTarget target, std::optional<uint2> expectedSize) {
+  FilePtr file = openInputFile(path);
+  const ImageHeader header = readImageHeader(path, file.get());
+  if (!header.png) {
     throw Error(fmt::format(
         "{}: not a PNG file; this build reads only PNG (other image formats need OpenCV: configure with "
         "-DSLAMPERF_WITH_OPENCV=ON)",
         path));
   }
+  // Without an IHDR first, libpng rejects the file before it allocates anything.
+  if (header.size) requireSize(path, *header.size, expectedSize);
   DecodedPng decoded;
   PngErrorState error;
   if (!decodePng(file.get(), target, decoded, error)) {
+    if (std::feof(file.get()))
+      throw Error(fmt::format("{}: invalid PNG: the file ends early (truncated)", path));
     throw Error(fmt::format("{}: invalid PNG: {}", path, error.message));
   }
   return decoded;
@@ -205,8 +245,12 @@ void checkImageSize(const std::string& path, uint2 size) {
 }
 
 #ifdef SLAMPERF_HAVE_OPENCV
-cv::Mat readWithOpenCv(const std::string& path, int flags) {
-  requireExists(path);
+cv::Mat readWithOpenCv(const std::string& path, int flags, std::optional<uint2> expectedSize) {
+  {
+    FilePtr file = openInputFile(path);  // the system's reason if it cannot be read
+    const ImageHeader header = readImageHeader(path, file.get());
+    if (header.size) requireSize(path, *header.size, expectedSize);
+  }
   cv::Mat mat;
   try {
     mat = cv::imread(path, flags);
@@ -229,10 +273,10 @@ std::string describeMat(const cv::Mat& mat) {
 
 }  // namespace
 
-Image16 readDepthPng(const std::string& path) {
+Image16 readDepthPng(const std::string& path, std::optional<uint2> expectedSize) {
   Image16 image;
 #ifdef SLAMPERF_HAVE_OPENCV
-  cv::Mat mat = readWithOpenCv(path, cv::IMREAD_UNCHANGED);
+  cv::Mat mat = readWithOpenCv(path, cv::IMREAD_UNCHANGED, expectedSize);
   if (mat.type() != CV_16UC1) {
     throw Error(
         fmt::format("{}: expected a 16-bit single-channel depth image, found {}", path, describeMat(mat)));
@@ -243,7 +287,7 @@ Image16 readDepthPng(const std::string& path) {
     std::memcpy(image.data.data() + size_t(y) * mat.cols, mat.ptr<uint16_t>(y), sizeof(uint16_t) * mat.cols);
   }
 #else
-  DecodedPng png = readPngFile(path, PngTarget::depth16);
+  DecodedPng png = readPngFile(path, PngTarget::depth16, expectedSize);
   if (!png.layoutAccepted) {
     throw Error(fmt::format("{}: expected a 16-bit single-channel depth image, found {}", path,
                             describeLayout(png.storedBits, png.storedChannels)));
@@ -258,14 +302,15 @@ Image16 readDepthPng(const std::string& path) {
     }
   }
 #endif
+  requireSize(path, image.size, expectedSize);
   return image;
 }
 
-Image8 readColourImage(const std::string& path) {
+Image8 readColourImage(const std::string& path, std::optional<uint2> expectedSize) {
   Image8 image;
   image.channels = 3;
 #ifdef SLAMPERF_HAVE_OPENCV
-  cv::Mat bgr = readWithOpenCv(path, cv::IMREAD_COLOR);  // always 8-bit, 3 channels, BGR
+  cv::Mat bgr = readWithOpenCv(path, cv::IMREAD_COLOR, expectedSize);  // always 8-bit, 3 channels, BGR
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   image.size = {unsigned(rgb.cols), unsigned(rgb.rows)};
@@ -274,7 +319,7 @@ Image8 readColourImage(const std::string& path) {
     std::memcpy(image.data.data() + size_t(y) * rgb.cols * 3, rgb.ptr<uint8_t>(y), size_t(rgb.cols) * 3);
   }
 #else
-  DecodedPng png = readPngFile(path, PngTarget::colour8);
+  DecodedPng png = readPngFile(path, PngTarget::colour8, expectedSize);
   if (png.channels < 1 || png.channels > 4 || png.rowBytes != size_t(png.width) * png.channels) {
     throw Error(fmt::format("{}: unsupported PNG layout ({})", path,
                             describeLayout(png.storedBits, png.storedChannels)));
@@ -292,6 +337,7 @@ Image8 readColourImage(const std::string& path) {
     }
   }
 #endif
+  requireSize(path, image.size, expectedSize);
   return image;
 }
 
