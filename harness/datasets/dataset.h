@@ -74,12 +74,16 @@
 // `*.gt.freiburg` file (first column = frame number N of depth/N.png) is the ground truth when
 // groundtruth.txt is absent; its poses are restamped with the frames' timestamps (ICL's are frame
 // numbers too, so timestamps then count frames, not seconds).
-// Intrinsics from the directory's own name (its last component): fr1/freiburg1 517.3 516.5 318.6
-// 255.3; fr2/freiburg2 520.9 521.0 325.1 249.7; fr3/freiburg3 535.4 539.2 320.1 247.6; ICL-NUIM
-// (a *.gt.freiburg file present, or a name containing icl, living_room, office_room or _frei_png)
-// 481.2 480.0 319.5 239.5 (ICL states fy = -480 in its own y-up convention; its PNGs are y down,
-// so fy is positive here); otherwise TUM's default 525 525 319.5 239.5. Distortion is ignored
-// (TUM's images are not undistorted).
+// Every list must be in time order (associations.txt and *.gt.freiburg too): a line earlier than
+// the one before, or repeating its time, is an Error naming the line; so is a list that names no
+// images. Every image must have the first depth image's size (checked before it is decoded).
+// Intrinsics: from `camera.txt` in the folder when present (one line `fx fy cx cy`, '#' comments;
+// see readCameraFile), else from the directory's own name (its last component): fr1/freiburg1
+// 517.3 516.5 318.6 255.3; fr2/freiburg2 520.9 521.0 325.1 249.7; fr3/freiburg3 535.4 539.2 320.1
+// 247.6; ICL-NUIM (a *.gt.freiburg file present, or a name containing icl, living_room,
+// office_room or _frei_png) 481.2 480.0 319.5 239.5 (ICL states fy = -480 in its own y-up
+// convention; its PNGs are y down, so fy is positive here); otherwise TUM's default 525 525 319.5
+// 239.5. Distortion is ignored (TUM's images are not undistorted).
 //
 // ---- raw:<file> ----------------------------------------------------------------------------------
 // SLAMBench .raw: per frame uint32 w, uint32 h, w*h uint16 depth (mm), uint32 w, uint32 h, w*h*3
@@ -120,6 +124,9 @@ class RgbdDataset {
   virtual uint2 depthSize() const = 0;
   // Of the depth image; nullopt when the format has none (raw).
   virtual std::optional<Intrinsics> intrinsics() const = 0;
+  // Where intrinsics() come from, for the console and summary.json, e.g. "TUM freiburg1, from the
+  // folder name 'fr1_rpy_250'" or "/data/seq/camera.txt"; empty when there are none.
+  virtual std::string intrinsicsSource() const = 0;
   virtual std::optional<size_t> frameCount() const = 0;
   // Fills `frame` (reusing its buffers) with the next frame; false at the end. Throws Error
   // (naming the file, and line where there is one) on bad data.
@@ -137,6 +144,10 @@ std::unique_ptr<RgbdDataset> openRgbdDataset(const std::string& spec);
 std::unique_ptr<RgbdDataset> openSyntheticDataset(const std::string& sceneAndOptions);
 std::unique_ptr<RgbdDataset> openTumDataset(const std::string& directory);
 std::unique_ptr<RgbdDataset> openRawDataset(const std::string& path);
+
+// A camera file: one line `fx fy cx cy` (pixels, of the depth image; fx, fy > 0), blank lines and
+// '#' comments allowed. Anything else is an Error naming the file and line.
+Intrinsics readCameraFile(const std::string& path);
 
 // The names accepted after "synthetic:".
 std::vector<std::string> syntheticSceneNames();

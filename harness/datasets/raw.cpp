@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -10,11 +11,12 @@
 
 #include "common/device.h"
 #include "datasets/dataset.h"
+#include "image_io.h"
+#include "input_file.h"
 
 namespace slamperf {
 namespace {
 
-constexpr uint32_t kMaxSide = 8192;
 constexpr double kRawFrameRate = 30;  // .raw has no timestamps; SLAMBench's sequences are 30 Hz
 
 bool hostIsLittleEndian() {
@@ -35,21 +37,18 @@ void swapBytes16(std::vector<uint16_t>& values) {
 class RawDataset : public RgbdDataset {
  public:
   explicit RawDataset(const std::string& path) : path_(path) {
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(path, ec)) {
-      throw Error(
-          fmt::format("raw:{}: {}", path,
-                      std::filesystem::exists(path, ec) ? "is not a regular file" : "file does not exist"));
+    try {
+      in_ = openInputStream(path, std::ios::binary);
+    } catch (const Error& e) {
+      throw Error(fmt::format("raw:{}", e.what()));
     }
+    std::error_code ec;
     fileSize_ = std::filesystem::file_size(path, ec);
     if (ec) throw Error(fmt::format("raw:{}: cannot read the file size: {}", path, ec.message()));
     if (fileSize_ == 0) throw Error(fmt::format("raw:{}: empty file, no frames", path));
-    in_.open(path, std::ios::binary);
-    if (!in_) throw Error(fmt::format("raw:{}: cannot open for reading", path));
     // The first frame's sizes fix the sizes of all frames.
     depthSize_ = readSize("depth size");
-    in_.seekg(std::streamoff(depthBytes(depthSize_)), std::ios::cur);
-    offset_ += depthBytes(depthSize_);
+    skipBytes(depthBytes(depthSize_), "depth");
     rgbSize_ = readSize("colour size");
     const uint64_t frameBytes = 16 + depthBytes(depthSize_) + rgbBytes(rgbSize_);
     if (fileSize_ % frameBytes == 0) frameCount_ = size_t(fileSize_ / frameBytes);
@@ -65,6 +64,7 @@ class RawDataset : public RgbdDataset {
   }
   uint2 depthSize() const override { return depthSize_; }
   std::optional<Intrinsics> intrinsics() const override { return std::nullopt; }
+  std::string intrinsicsSource() const override { return ""; }
   std::optional<size_t> frameCount() const override { return frameCount_; }
   const Trajectory& groundTruth() const override { return groundTruth_; }
 
@@ -77,8 +77,7 @@ class RawDataset : public RgbdDataset {
                       path_, nextIndex_, offset_ - 8, depthSize.x, depthSize.y, depthSize_.x, depthSize_.y));
     }
     frame.depthSize = depthSize;
-    frame.depthMm.resize(size_t(depthSize.x) * depthSize.y);
-    readBytes(frame.depthMm.data(), depthBytes(depthSize), "depth");
+    readArray(frame.depthMm, depthBytes(depthSize), "depth");
     if (!hostIsLittleEndian()) swapBytes16(frame.depthMm);
 
     const uint2 rgbSize = readSize("colour size");
@@ -88,8 +87,7 @@ class RawDataset : public RgbdDataset {
                       path_, nextIndex_, offset_ - 8, rgbSize.x, rgbSize.y, rgbSize_.x, rgbSize_.y));
     }
     frame.rgbSize = rgbSize;
-    frame.rgb.resize(rgbBytes(rgbSize));
-    readBytes(frame.rgb.data(), rgbBytes(rgbSize), "colour");
+    readArray(frame.rgb, rgbBytes(rgbSize), "colour");
 
     frame.index = nextIndex_++;
     frame.timestamp = double(frame.index) / kRawFrameRate;
@@ -102,14 +100,38 @@ class RawDataset : public RgbdDataset {
   static uint64_t depthBytes(uint2 size) { return uint64_t(size.x) * size.y * 2; }
   static uint64_t rgbBytes(uint2 size) { return uint64_t(size.x) * size.y * 3; }
 
-  void readBytes(void* destination, uint64_t bytes, const char* what) {
-    in_.read(static_cast<char*>(destination), std::streamsize(bytes));
-    if (uint64_t(in_.gcount()) != bytes) {
+  // A header's sizes are checked against what is left of the file before anything is allocated
+  // for them, so that a corrupt header cannot ask for gigabytes.
+  void requireInFile(uint64_t bytes, const char* what) const {
+    if (bytes > fileSize_ - offset_) {
       throw Error(
           fmt::format("raw:{}: frame {} is truncated: {} bytes of {} expected at byte {}, the file ends at "
                       "byte {}",
                       path_, nextIndex_, bytes, what, offset_, fileSize_));
     }
+  }
+
+  void readBytes(void* destination, uint64_t bytes, const char* what) {
+    requireInFile(bytes, what);
+    in_.read(static_cast<char*>(destination), std::streamsize(bytes));
+    if (uint64_t(in_.gcount()) != bytes) {  // the file shrank, or the disk failed
+      throw Error(fmt::format("raw:{}: frame {}: reading {} bytes of {} at byte {} failed: {}", path_,
+                              nextIndex_, bytes, what, offset_,
+                              errno ? std::strerror(errno) : "unexpected end"));
+    }
+    offset_ += bytes;
+  }
+
+  template <class T>
+  void readArray(std::vector<T>& values, uint64_t bytes, const char* what) {
+    requireInFile(bytes, what);
+    values.resize(size_t(bytes / sizeof(T)));
+    readBytes(values.data(), bytes, what);
+  }
+
+  void skipBytes(uint64_t bytes, const char* what) {
+    requireInFile(bytes, what);
+    in_.seekg(std::streamoff(bytes), std::ios::cur);
     offset_ += bytes;
   }
 
@@ -117,11 +139,11 @@ class RawDataset : public RgbdDataset {
     unsigned char header[8];
     readBytes(header, sizeof header, what);
     const uint2 size{decodeLittleEndian32(header), decodeLittleEndian32(header + 4)};
-    if (size.x == 0 || size.y == 0 || size.x > kMaxSide || size.y > kMaxSide) {
+    if (size.x == 0 || size.y == 0 || size.x > kMaxImageSide || size.y > kMaxImageSide) {
       throw Error(
           fmt::format("raw:{}: frame {} at byte {}: {} {}x{} is not plausible (each side must be 1..{}); "
                       "is this a SLAMBench .raw file?",
-                      path_, nextIndex_, offset_ - 8, what, size.x, size.y, kMaxSide));
+                      path_, nextIndex_, offset_ - 8, what, size.x, size.y, kMaxImageSide));
     }
     return size;
   }

@@ -787,6 +787,7 @@ class SyntheticDataset : public RgbdDataset {
   }
   uint2 depthSize() const override { return {options_.width, options_.height}; }
   std::optional<Intrinsics> intrinsics() const override { return intrinsics_; }
+  std::string intrinsicsSource() const override { return "the synthetic camera"; }
   std::optional<size_t> frameCount() const override { return options_.frames; }
   const Trajectory& groundTruth() const override { return groundTruth_; }
 

@@ -3,20 +3,20 @@
 // are read one frame at a time in next(). A folder without rgb.txt is read as depth only (frames
 // have no colour), so depth-only copies of a sequence work too.
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <string_view>
 
 #include "common/device.h"
 #include "datasets/dataset.h"
+#include "datasets/list_file.h"
 #include "image_io.h"
+#include "input_file.h"
 
 namespace slamperf {
 namespace {
@@ -33,6 +33,17 @@ struct ListedImage {
   std::string where() const { return fmt::format("{}:{}", listFile, line); }
 };
 
+// Reads a listed image with `read`; its errors name the list and line too:
+// "<dir>/depth.txt:5: <dir>/depth/1.png: image too large: ...".
+template <class Read>
+auto readListedImage(const ListedImage& image, Read read) -> decltype(read()) {
+  try {
+    return read();
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", image.where(), e.what()));
+  }
+}
+
 struct FrameEntry {
   double time = 0;
   ListedImage depth, rgb;
@@ -40,54 +51,24 @@ struct FrameEntry {
   Eigen::Isometry3d groundTruth = Eigen::Isometry3d::Identity();
 };
 
-std::vector<std::string_view> splitFields(std::string_view line) {
-  std::vector<std::string_view> fields;
-  size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
-    const size_t start = i;
-    while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
-    if (i > start) fields.push_back(line.substr(start, i - start));
-  }
-  return fields;
-}
-
-bool parseTime(std::string_view token, double& value) {
-  const char* end = token.data() + token.size();
-  auto [ptr, ec] = std::from_chars(token.data(), end, value);
-  return ec == std::errc() && ptr == end && std::isfinite(value);
-}
-
-// Calls `onLine(fields, lineNumber)` for each line that is not blank or a '#' comment.
-template <class OnLine>
-void forEachDataLine(const std::string& file, OnLine onLine) {
-  std::ifstream in(file);
-  if (!in) throw Error(fmt::format("{}: cannot open for reading", file));
-  std::string line;
-  for (size_t number = 1; std::getline(in, line); ++number) {
-    std::vector<std::string_view> fields = splitFields(line);
-    if (fields.empty() || fields[0][0] == '#') continue;
-    onLine(fields, number);
-  }
-  if (in.bad()) throw Error(fmt::format("{}: read error", file));
-}
-
 struct TimedImage {
   double time;
   ListedImage image;
 };
 
-// rgb.txt / depth.txt: `timestamp filename`.
+// rgb.txt / depth.txt: `timestamp filename`, in time order.
 std::vector<TimedImage> readImageList(const fs::path& directory, const std::string& file) {
   std::vector<TimedImage> list;
+  TimeOrder order(file);
   forEachDataLine(file, [&](const std::vector<std::string_view>& fields, size_t line) {
     double time = 0;
-    if (fields.size() != 2 || !parseTime(fields[0], time)) {
-      throw Error(fmt::format("{}:{}: expected 'timestamp filename', found '{}'", file, line,
-                              fmt::join(fields, " ")));
+    if (fields.size() != 2 || !parseNumber(fields[0], time)) {
+      throw malformedLine(file, line, "'timestamp filename'", fields);
     }
+    order.check(time, line);
     list.push_back({time, {(directory / std::string(fields[1])).string(), file, line}});
   });
+  if (list.empty()) throw Error(fmt::format("{} lists no images", file));
   return list;
 }
 
@@ -95,15 +76,14 @@ bool isUnderDepth(std::string_view path) {
   return path.rfind("depth/", 0) == 0 || path.find("/depth/") != std::string_view::npos;
 }
 
-// associations.txt: `t_depth depth/N.png t_rgb rgb/N.png` or with rgb first.
+// associations.txt: `t_depth depth/N.png t_rgb rgb/N.png` or with rgb first, in depth time order.
 std::vector<FrameEntry> readAssociations(const fs::path& directory, const std::string& file) {
   std::vector<FrameEntry> frames;
+  TimeOrder order(file);
   forEachDataLine(file, [&](const std::vector<std::string_view>& fields, size_t line) {
     double firstTime = 0, secondTime = 0;
-    if (fields.size() != 4 || !parseTime(fields[0], firstTime) || !parseTime(fields[2], secondTime)) {
-      throw Error(
-          fmt::format("{}:{}: expected 'timestamp depth/file timestamp rgb/file' (or rgb first), found '{}'",
-                      file, line, fmt::join(fields, " ")));
+    if (fields.size() != 4 || !parseNumber(fields[0], firstTime) || !parseNumber(fields[2], secondTime)) {
+      throw malformedLine(file, line, "'timestamp depth/file timestamp rgb/file' (or rgb first)", fields);
     }
     const bool depthFirst = isUnderDepth(fields[1]), depthSecond = isUnderDepth(fields[3]);
     if (depthFirst == depthSecond) {
@@ -114,11 +94,23 @@ std::vector<FrameEntry> readAssociations(const fs::path& directory, const std::s
     const size_t d = depthFirst ? 1 : 3, c = depthFirst ? 3 : 1;
     FrameEntry entry;
     entry.time = depthFirst ? firstTime : secondTime;
+    order.check(entry.time, line);
     entry.depth = {(directory / std::string(fields[d])).string(), file, line};
     entry.rgb = {(directory / std::string(fields[c])).string(), file, line};
     frames.push_back(std::move(entry));
   });
+  if (frames.empty()) throw Error(fmt::format("{} lists no images", file));
   return frames;
+}
+
+// groundtruth.txt and *.gt.freiburg are parsed by readTumTrajectory, which keeps no line numbers:
+// their order is checked here first, on the first column (malformed lines are left to it).
+void requireTimeOrder(const std::string& file) {
+  TimeOrder order(file);
+  forEachDataLine(file, [&](const std::vector<std::string_view>& fields, size_t line) {
+    double time = 0;
+    if (parseNumber(fields[0], time)) order.check(time, line);
+  });
 }
 
 // Index of the element of `times` (sorted) nearest to t, or npos if none is within the limit.
@@ -150,8 +142,9 @@ bool frameNumberOf(const std::string& path, long& number) {
 }
 
 struct Camera {
-  Intrinsics intrinsics;
-  const char* name;
+  Intrinsics intrinsics{};
+  std::string name;    // for the description: "TUM freiburg1", "camera.txt"
+  std::string source;  // where it came from, for the console and summary.json
 };
 
 // The directory's own name, also for "seq/", "seq/." or ".".
@@ -162,24 +155,40 @@ std::string directoryName(const fs::path& directory) {
   return path.filename().string();
 }
 
-Camera cameraFor(const fs::path& directory, bool hasFreiburgGroundTruth) {
-  const std::string name = lowercase(directoryName(directory));
-  auto has = [&name](const char* s) { return name.find(s) != std::string::npos; };
+Camera cameraFor(const fs::path& directory, const std::string& freiburgGroundTruth) {
+  const std::string cameraFile = (directory / "camera.txt").string();
+  if (inputExists(cameraFile)) return {readCameraFile(cameraFile), "camera.txt", cameraFile};
   // ICL-NUIM gives fy = -480 in its own (y up) convention; its TUM-format PNGs are y down.
-  const Camera icl{{481.2f, 480.0f, 319.5f, 239.5f}, "ICL-NUIM"};
-  if (hasFreiburgGroundTruth) return icl;
-  if (has("fr1") || has("freiburg1")) return {{517.3f, 516.5f, 318.6f, 255.3f}, "freiburg1"};
-  if (has("fr2") || has("freiburg2")) return {{520.9f, 521.0f, 325.1f, 249.7f}, "freiburg2"};
-  if (has("fr3") || has("freiburg3")) return {{535.4f, 539.2f, 320.1f, 247.6f}, "freiburg3"};
+  const Intrinsics icl{481.2f, 480.0f, 319.5f, 239.5f};
+  if (!freiburgGroundTruth.empty()) {
+    return {
+        icl, "ICL-NUIM",
+        fmt::format("ICL-NUIM, as the folder holds {}", fs::path(freiburgGroundTruth).filename().string())};
+  }
+  const std::string folder = directoryName(directory), name = lowercase(folder);
+  auto has = [&name](const char* s) { return name.find(s) != std::string::npos; };
+  auto named = [&folder](Intrinsics k, const char* camera) {
+    return Camera{k, camera, fmt::format("{}, from the folder name '{}'", camera, folder)};
+  };
+  if (has("fr1") || has("freiburg1")) return named({517.3f, 516.5f, 318.6f, 255.3f}, "TUM freiburg1");
+  if (has("fr2") || has("freiburg2")) return named({520.9f, 521.0f, 325.1f, 249.7f}, "TUM freiburg2");
+  if (has("fr3") || has("freiburg3")) return named({535.4f, 539.2f, 320.1f, 247.6f}, "TUM freiburg3");
   // ICL-NUIM folders whose *.gt.freiburg was renamed to groundtruth.txt, as tools often advise.
-  if (has("icl") || has("living_room") || has("office_room") || has("_frei_png")) return icl;
-  return {{525.0f, 525.0f, 319.5f, 239.5f}, "TUM default"};
+  if (has("icl") || has("living_room") || has("office_room") || has("_frei_png"))
+    return named(icl, "ICL-NUIM");
+  return {{525.0f, 525.0f, 319.5f, 239.5f},
+          "TUM default",
+          fmt::format("TUM default, as the folder name '{}' names no known camera and there is no camera.txt",
+                      folder)};
 }
 
+// Listing the folder also proves it readable: a folder we may not read is an Error with the reason.
 std::string findFreiburgGroundTruth(const fs::path& directory) {
   std::vector<std::string> found;
   std::error_code ec;
-  for (const fs::directory_entry& entry : fs::directory_iterator(directory, ec)) {
+  fs::directory_iterator entries(directory, ec);
+  if (ec) throw Error(fmt::format("tum:{}: cannot read the folder: {}", directory.string(), ec.message()));
+  for (const fs::directory_entry& entry : entries) {
     const std::string name = entry.path().filename().string();
     const std::string suffix = ".gt.freiburg";
     if (name.size() > suffix.size() &&
@@ -194,15 +203,11 @@ std::string findFreiburgGroundTruth(const fs::path& directory) {
 class TumDataset : public RgbdDataset {
  public:
   explicit TumDataset(const std::string& directory) : directory_(directory) {
-    std::error_code ec;
-    if (!fs::is_directory(directory_, ec)) {
-      throw Error(
-          fmt::format("tum:{}: {}", directory,
-                      fs::exists(directory_, ec) ? "is not a directory" : "directory does not exist"));
-    }
-    const fs::path associations = directory_ / "associations.txt";
-    if (fs::exists(associations, ec)) {
-      frames_ = readAssociations(directory_, associations.string());
+    requireDirectory();
+    const std::string freiburgGroundTruth = findFreiburgGroundTruth(directory_);
+    const std::string associations = (directory_ / "associations.txt").string();
+    if (inputExists(associations)) {
+      frames_ = readAssociations(directory_, associations);
     } else {
       associateLists();
     }
@@ -210,15 +215,14 @@ class TumDataset : public RgbdDataset {
       throw Error(fmt::format("tum:{}: no frames (no depth image has an rgb image within {} s)", directory,
                               kMaxTimeDifference));
     }
-    const std::string freiburgGroundTruth = findFreiburgGroundTruth(directory_);
-    const fs::path groundTruthFile = directory_ / "groundtruth.txt";
-    if (fs::exists(groundTruthFile, ec)) {
-      attachGroundTruth(groundTruthFile.string());
+    const std::string groundTruthFile = (directory_ / "groundtruth.txt").string();
+    if (inputExists(groundTruthFile)) {
+      attachGroundTruth(groundTruthFile);
     } else if (!freiburgGroundTruth.empty()) {
       attachFrameNumberedGroundTruth(freiburgGroundTruth);
     }
-    camera_ = cameraFor(directory_, !freiburgGroundTruth.empty());
-    depthSize_ = readDepth(frames_.front().depth).size;
+    camera_ = cameraFor(directory_, freiburgGroundTruth);
+    depthSize_ = readDepth(frames_.front().depth, std::nullopt).size;
   }
 
   std::string description() const override {
@@ -231,6 +235,7 @@ class TumDataset : public RgbdDataset {
   }
   uint2 depthSize() const override { return depthSize_; }
   std::optional<Intrinsics> intrinsics() const override { return camera_.intrinsics; }
+  std::string intrinsicsSource() const override { return camera_.source; }
   std::optional<size_t> frameCount() const override { return frames_.size(); }
   const Trajectory& groundTruth() const override { return groundTruth_; }
 
@@ -242,11 +247,7 @@ class TumDataset : public RgbdDataset {
     frame.hasGroundTruth = entry.hasGroundTruth;
     frame.groundTruth = entry.groundTruth;
 
-    Image16 depth = readDepth(entry.depth);
-    if (depth.size.x != depthSize_.x || depth.size.y != depthSize_.y) {
-      throw Error(fmt::format("{}: {}: size {}x{} differs from the first frame's {}x{}", entry.depth.where(),
-                              entry.depth.path, depth.size.x, depth.size.y, depthSize_.x, depthSize_.y));
-    }
+    Image16 depth = readDepth(entry.depth, depthSize_);
     frame.depthSize = depth.size;
     frame.depthMm.resize(depth.data.size());
     // TUM stores 5000 units per metre: mm = round(v / 5), in integers.
@@ -257,43 +258,30 @@ class TumDataset : public RgbdDataset {
     frame.rgbSize = {0, 0};
     frame.rgb.clear();
     if (entry.rgb.path.empty()) return true;  // depth only
-    requireListedFile(entry.rgb);
-    Image8 rgb;
-    try {
-      rgb = readColourImage(entry.rgb.path);
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", entry.rgb.where(), e.what()));
-    }
-    if (rgb.size.x != depthSize_.x || rgb.size.y != depthSize_.y) {
-      throw Error(fmt::format("{}: {}: colour image size {}x{} differs from the depth images' {}x{}",
-                              entry.rgb.where(), entry.rgb.path, rgb.size.x, rgb.size.y, depthSize_.x,
-                              depthSize_.y));
-    }
+    // TUM's colour images are registered to depth: the same size.
+    Image8 rgb = readListedImage(entry.rgb, [&] { return readColourImage(entry.rgb.path, depthSize_); });
     frame.rgbSize = rgb.size;
     frame.rgb = std::move(rgb.data);
     return true;
   }
 
  private:
-  static void requireListedFile(const ListedImage& image) {
-    std::error_code ec;
-    if (!fs::is_regular_file(image.path, ec)) {
-      throw Error(fmt::format("{}: listed image {} does not exist", image.where(), image.path));
-    }
+  static Image16 readDepth(const ListedImage& image, std::optional<uint2> expectedSize) {
+    return readListedImage(image, [&] { return readDepthPng(image.path, expectedSize); });
   }
 
-  static Image16 readDepth(const ListedImage& image) {
-    requireListedFile(image);
-    try {
-      return readDepthPng(image.path);
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", image.where(), e.what()));
-    }
+  void requireDirectory() const {
+    std::error_code ec;
+    const fs::file_status status = fs::status(directory_, ec);
+    if (fs::is_directory(status)) return;
+    const std::string reason = status.type() == fs::file_type::not_found ? "directory does not exist"
+                               : ec                                      ? ec.message()
+                                                                         : "is not a directory";
+    throw Error(fmt::format("tum:{}: {}", directory_.string(), reason));
   }
 
   void requireListFile(const fs::path& file) const {
-    std::error_code ec;
-    if (!fs::is_regular_file(file, ec)) {
+    if (!inputExists(file.string())) {
       throw Error(
           fmt::format("tum:{}: {} does not exist (a TUM RGB-D folder holds depth.txt (and rgb.txt), or "
                       "associations.txt)",
@@ -307,8 +295,7 @@ class TumDataset : public RgbdDataset {
     const fs::path rgbFile = directory_ / "rgb.txt", depthFile = directory_ / "depth.txt";
     requireListFile(depthFile);
     const std::vector<TimedImage> depth = readImageList(directory_, depthFile.string());
-    std::error_code ec;
-    if (!fs::exists(rgbFile, ec)) {
+    if (!inputExists(rgbFile.string())) {
       for (const TimedImage& image : depth) {
         FrameEntry entry;
         entry.time = image.time;
@@ -317,9 +304,7 @@ class TumDataset : public RgbdDataset {
       }
       return;
     }
-    std::vector<TimedImage> rgb = readImageList(directory_, rgbFile.string());
-    std::stable_sort(rgb.begin(), rgb.end(),
-                     [](const TimedImage& a, const TimedImage& b) { return a.time < b.time; });
+    const std::vector<TimedImage> rgb = readImageList(directory_, rgbFile.string());  // in time order
     std::vector<double> rgbTimes;
     for (const TimedImage& image : rgb) rgbTimes.push_back(image.time);
     for (const TimedImage& image : depth) {
@@ -337,9 +322,8 @@ class TumDataset : public RgbdDataset {
   }
 
   void attachGroundTruth(const std::string& file) {
+    requireTimeOrder(file);
     groundTruth_ = readTumTrajectory(file);
-    std::stable_sort(groundTruth_.begin(), groundTruth_.end(),
-                     [](const StampedPose& a, const StampedPose& b) { return a.time < b.time; });
     std::vector<double> times;
     for (const StampedPose& pose : groundTruth_) times.push_back(pose.time);
     for (FrameEntry& frame : frames_) {
@@ -353,6 +337,7 @@ class TumDataset : public RgbdDataset {
   // ICL-NUIM: the first column is the frame number N of depth/N.png (the association's timestamp
   // when the file name has no number); poses are restamped with the frames' timestamps.
   void attachFrameNumberedGroundTruth(const std::string& file) {
+    requireTimeOrder(file);
     const Trajectory numbered = readTumTrajectory(file);
     std::map<long, const StampedPose*> byNumber;
     for (const StampedPose& pose : numbered) byNumber[std::lround(pose.time)] = &pose;

@@ -1,0 +1,55 @@
+#include "datasets/list_file.h"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <cctype>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+
+namespace slamperf {
+
+std::vector<std::string_view> splitFields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    const size_t start = i;
+    while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    if (i > start) fields.push_back(line.substr(start, i - start));
+  }
+  return fields;
+}
+
+bool parseNumber(std::string_view token, double& value) {
+  const char* end = token.data() + token.size();
+  auto [ptr, ec] = std::from_chars(token.data(), end, value);
+  return ec == std::errc() && ptr == end && std::isfinite(value);
+}
+
+Error malformedLine(const std::string& file, size_t line, const std::string& expected,
+                    const std::vector<std::string_view>& fields) {
+  return Error(fmt::format("{}:{}: expected {}, found '{}'", file, line, expected, fmt::join(fields, " ")));
+}
+
+void throwReadError(const std::string& file) {
+  throw Error(fmt::format("{}: read error: {}", file, errno ? std::strerror(errno) : "unknown reason"));
+}
+
+void TimeOrder::check(double time, size_t line) {
+  if (previousLine_ && time < previousTime_) {
+    throw Error(
+        fmt::format("{}:{}: timestamp {} is earlier than line {}'s {} (the list must be in time order)",
+                    file_, line, time, previousLine_, previousTime_));
+  }
+  if (previousLine_ && time == previousTime_) {
+    throw Error(fmt::format("{}:{}: timestamp {} repeats line {}'s (a duplicated line?)", file_, line, time,
+                            previousLine_));
+  }
+  previousTime_ = time;
+  previousLine_ = line;
+}
+
+}  // namespace slamperf
