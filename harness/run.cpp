@@ -182,10 +182,11 @@ class ProgressLine {
 
 class RunSession {
  public:
-  RunSession(ResolvedRun run, const RunOptions& options, std::string outDir)
+  RunSession(ResolvedRun run, const RunOptions& options, std::string outDir, std::ostream& console)
       : run_(std::move(run)),
         options_(options),
         outDir_(std::move(outDir)),
+        console_(console),
         progress_(!options.quiet && isatty(STDERR_FILENO)) {
     report_.set = run_.set;
     report_.backend = run_.backend;
@@ -241,7 +242,11 @@ class RunSession {
                       "config's params)",
                       run_.dataset));
     report_.camera = camera;
-    report_.cameraSource = params.camera ? "parameter camera" : "dataset";
+    report_.cameraSource = params.camera ? "parameter camera" : dataset_->intrinsicsSource();
+    if (!options_.quiet)
+      console_ << fmt::format("camera: fx {} fy {} cx {} cy {} ({})\n", camera->fx, camera->fy, camera->cx,
+                              camera->cy, report_.cameraSource)
+               << std::flush;
     kernels_ = makeKFusionKernels(run_.backend, run_.params);
     report_.device = kernels_->device().info();
     timer_ = kernels_->device().makeTimer(kfusion::kKernelCount, report_.timing);
@@ -339,6 +344,7 @@ class RunSession {
   ResolvedRun run_;
   const RunOptions& options_;
   std::string outDir_;
+  std::ostream& console_;
   RunReport report_;
   ProgressLine progress_;
   std::unique_ptr<FramesCsv> csv_;
@@ -356,7 +362,7 @@ RunResult runBenchmark(const RunOptions& options, std::ostream& console) {
   ResolvedRun run = resolveRun(options);
   const std::string outDir = options.out.empty() ? defaultOutDir(run.set, run.backend) : options.out;
   prepareOutDir(outDir);
-  RunSession session(std::move(run), options, outDir);
+  RunSession session(std::move(run), options, outDir, console);
   try {
     session.execute();
   } catch (...) {
