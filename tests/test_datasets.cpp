@@ -15,53 +15,12 @@
 #include <vector>
 
 #include "common/device.h"
+#include "dataset_test_files.h"
 #include "datasets/dataset.h"
 #include "image_io.h"
 
 namespace slamperf {
 namespace {
-
-namespace fs = std::filesystem;
-
-// A fresh directory under the system's temporary directory, removed with everything in it.
-class TempDir {
- public:
-  explicit TempDir(const std::string& name) {
-    static std::atomic<int> counter{0};
-    const auto* test = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("slamperf_" + std::string(test ? test->name() : "test") + "_" + std::to_string(::getpid()) +
-             "_" + std::to_string(counter++)) /
-            name;
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_.parent_path(), ec);
-  }
-  const fs::path& path() const { return path_; }
-  std::string operator/(const std::string& child) const { return (path_ / child).string(); }
-
- private:
-  fs::path path_;
-};
-
-// Runs `action`, expecting an Error whose message contains every one of `parts`.
-void expectErrorContaining(const std::function<void()>& action, const std::vector<std::string>& parts) {
-  try {
-    action();
-    ADD_FAILURE() << "expected slamperf::Error containing '" << parts.front() << "'";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    for (const std::string& part : parts) EXPECT_NE(message.find(part), std::string::npos) << message;
-    EXPECT_EQ(message.find('\n'), std::string::npos) << "one-line message expected: " << message;
-  }
-}
-
-void writeText(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-}
 
 std::vector<RgbdFrame> readAll(RgbdDataset& dataset) {
   std::vector<RgbdFrame> frames;
@@ -462,53 +421,6 @@ TEST(ImageIo, DepthReaderRejectsWhatIsNotSixteenBitGrey) {
 
 // ---- TUM RGB-D layout --------------------------------------------------------------------------
 
-constexpr uint2 kTinySize{8, 6};
-
-// Depth frame `index`: every value 5000 * (1 + index / 10) (i.e. 1000 + 100 index mm), except
-// pixels 0..2 that test the conversion: 0 -> 0, 5003 -> 1001 (rounded), 65535 -> 13107.
-void writeTinyDepth(const std::string& path, int index, uint2 size = kTinySize) {
-  std::vector<uint16_t> depth(size_t(size.x) * size.y, uint16_t(5000 + 500 * index));
-  depth[0] = 0;
-  depth[1] = 5003;
-  depth[2] = 65535;
-  writeDepthPng(path, depth.data(), size);
-}
-
-// Colour image `index`: every pixel (index, 2 index, 3 index).
-void writeTinyRgb(const std::string& path, int index) {
-  std::vector<uint8_t> rgb(size_t(kTinySize.x) * kTinySize.y * 3);
-  for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = uint8_t((i % 3 + 1) * index);
-  writePng(path, rgb.data(), kTinySize, 3);
-}
-
-const char* kListHeader = "# images\n# file: 'tiny.bag'\n# timestamp filename\n";  // data starts at line 4
-
-// Five depth frames at 30 Hz from t = 100; rgb 10 ms later, except rgb 2 which is 50 ms late, so
-// depth 2 has no partner. Ground truth at 100 Hz from 99.90 to 100.10 with x = t - 100, so depth 4
-// (t = 100.133) has no pose within 20 ms.
-void writeTinyTum(const TempDir& dir) {
-  fs::create_directories(dir.path() / "rgb");
-  fs::create_directories(dir.path() / "depth");
-  std::string rgbList = kListHeader, depthList = kListHeader;
-  for (int i = 0; i < 5; ++i) {
-    const double t = 100 + i / 30.0;
-    const std::string depthName = "depth/" + std::to_string(i) + ".png",
-                      rgbName = "rgb/" + std::to_string(i) + ".png";
-    writeTinyDepth(dir / depthName, i);
-    writeTinyRgb(dir / rgbName, i);
-    depthList += fmt::format("{:.6f} {}\n", t, depthName);
-    rgbList += fmt::format("{:.6f} {}\n", t + (i == 2 ? 0.05 : 0.01), rgbName);
-  }
-  std::string truth = "# ground truth\n";
-  for (int i = 0; i <= 20; ++i) {
-    const double t = 99.9 + i * 0.01;
-    truth += fmt::format("{:.4f} {:.4f} 0 0 0 0 0 1\n", t, t - 100);
-  }
-  writeText(dir / "rgb.txt", rgbList);
-  writeText(dir / "depth.txt", depthList + "\n");
-  writeText(dir / "groundtruth.txt", truth);
-}
-
 TEST(TumDataset, AssociatesDepthWithNearestRgbAndGroundTruth) {
   TempDir dir("tiny_tum");
   writeTinyTum(dir);
@@ -673,22 +585,6 @@ TEST(TumDataset, DepthOfAnotherSizeNamesTheFile) {
 }
 
 // ---- SLAMBench .raw ----------------------------------------------------------------------------
-
-RgbdFrame rawTestFrame(size_t index, uint2 size) {
-  RgbdFrame frame;
-  frame.index = index;
-  frame.depthSize = frame.rgbSize = size;
-  frame.depthMm.resize(size_t(size.x) * size.y);
-  frame.rgb.resize(frame.depthMm.size() * 3);
-  for (size_t i = 0; i < frame.depthMm.size(); ++i) frame.depthMm[i] = uint16_t(1000 * index + 257 * i);
-  for (size_t i = 0; i < frame.rgb.size(); ++i) frame.rgb[i] = uint8_t(index * 50 + i);
-  return frame;
-}
-
-void writeRaw(const std::string& path, size_t frames, uint2 size) {
-  std::ofstream out(path, std::ios::binary);
-  for (size_t i = 0; i < frames; ++i) appendRawFrame(out, rawTestFrame(i, size));
-}
 
 TEST(RawDataset, RoundTripsThreeFrames) {
   TempDir dir("raw");
