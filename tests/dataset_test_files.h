@@ -146,6 +146,44 @@ inline std::string shellQuoted(const std::string& s) {
   return quoted + "'";
 }
 
+inline std::vector<std::string> readLines(const std::string& path) {
+  std::vector<std::string> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+inline void writeLines(const std::string& path, const std::vector<std::string>& lines) {
+  std::string text;
+  for (const std::string& line : lines) text += line + "\n";
+  writeText(path, text);
+}
+
+inline uint32_t crc32(const uint8_t* bytes, size_t count) {
+  uint32_t crc = 0xffffffffu;
+  for (size_t i = 0; i < count; ++i) {
+    crc ^= bytes[i];
+    for (int bit = 0; bit < 8; ++bit) crc = crc & 1 ? (crc >> 1) ^ 0xedb88320u : crc >> 1;
+  }
+  return ~crc;
+}
+
+inline void putBigEndian32(std::string& bytes, size_t at, uint32_t value) {
+  for (int i = 0; i < 4; ++i) bytes[at + i] = char(value >> (24 - 8 * i) & 0xff);
+}
+
+// Rewrites a PNG's IHDR to claim width x height, with a valid CRC, so that only a check of the
+// size (not libpng's CRC check) stops a reader from allocating the claimed image.
+inline void claimPngSize(const std::string& path, uint32_t width, uint32_t height) {
+  std::string bytes = readText(path);
+  ASSERT_GT(bytes.size(), 33u);
+  ASSERT_EQ(bytes.substr(12, 4), "IHDR");
+  putBigEndian32(bytes, 16, width);
+  putBigEndian32(bytes, 20, height);
+  putBigEndian32(bytes, 29, crc32(reinterpret_cast<const uint8_t*>(bytes.data()) + 12, 17));
+  writeText(path, bytes);
+}
+
 struct BinaryOutcome {
   int exitCode = -1;  // -1: killed by a signal (a crash, or the timeout)
   std::string out, err;

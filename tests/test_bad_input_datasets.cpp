@@ -44,19 +44,6 @@ std::string errorOf(const std::function<void()>& action) {
 
 // ---- editing files -----------------------------------------------------------------------------
 
-std::vector<std::string> readLines(const std::string& path) {
-  std::vector<std::string> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
-}
-
-void writeLines(const std::string& path, const std::vector<std::string>& lines) {
-  std::string text;
-  for (const std::string& line : lines) text += line + "\n";
-  writeText(path, text);
-}
-
 // Line numbers count from 1, as the messages do.
 void swapLines(const std::string& path, size_t a, size_t b) {
   std::vector<std::string> lines = readLines(path);
@@ -68,31 +55,6 @@ void duplicateLine(const std::string& path, size_t line) {
   std::vector<std::string> lines = readLines(path);
   lines.insert(lines.begin() + long(line), lines.at(line - 1));
   writeLines(path, lines);
-}
-
-uint32_t crc32(const uint8_t* bytes, size_t count) {
-  uint32_t crc = 0xffffffffu;
-  for (size_t i = 0; i < count; ++i) {
-    crc ^= bytes[i];
-    for (int bit = 0; bit < 8; ++bit) crc = crc & 1 ? (crc >> 1) ^ 0xedb88320u : crc >> 1;
-  }
-  return ~crc;
-}
-
-void putBigEndian32(std::string& bytes, size_t at, uint32_t value) {
-  for (int i = 0; i < 4; ++i) bytes[at + i] = char(value >> (24 - 8 * i) & 0xff);
-}
-
-// Rewrites a PNG's IHDR to claim width x height, with a valid CRC, so that only a check of the
-// size (not libpng's CRC check) stops a reader from allocating the claimed image.
-void claimPngSize(const std::string& path, uint32_t width, uint32_t height) {
-  std::string bytes = readText(path);
-  ASSERT_GT(bytes.size(), 33u);
-  ASSERT_EQ(bytes.substr(12, 4), "IHDR");
-  putBigEndian32(bytes, 16, width);
-  putBigEndian32(bytes, 20, height);
-  putBigEndian32(bytes, 29, crc32(reinterpret_cast<const uint8_t*>(bytes.data()) + 12, 17));
-  writeText(path, bytes);
 }
 
 // ---- permissions -------------------------------------------------------------------------------
@@ -211,6 +173,18 @@ TEST(BadInputTumLists, RgbGroundTruthAndAssociationsOutOfOrderNameTheLine) {
   writeText(dir / "seq.gt.freiburg", "0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n");
   EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
             (dir / "seq.gt.freiburg") + ":3: timestamp 1 repeats line 2's (a duplicated line?)");
+}
+
+TEST(BadInputTumLists, BinaryFileListedAsTextIsQuotedPrintably) {
+  TempDir dir("binary_list");
+  writeTinyTum(dir);
+  fs::copy_file(dir / "depth/0.png", dir / "depth.txt", fs::copy_options::overwrite_existing);
+  // A PNG's first line: 0x89 'PNG' '\r'.
+  EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
+            (dir / "depth.txt") + ":1: expected 'timestamp filename', found '\\x89PNG'");
+  writeText(dir / "depth.txt", std::string(200, '9') + "\n");
+  EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
+            (dir / "depth.txt") + ":1: expected 'timestamp filename', found '" + std::string(80, '9') + "...'");
 }
 
 // ---- 2. lists without images -------------------------------------------------------------------

@@ -29,9 +29,26 @@ bool parseNumber(std::string_view token, double& value) {
   return ec == std::errc() && ptr == end && std::isfinite(value);
 }
 
+namespace {
+
+// What a line holds, fit for a one-line message: at most 80 characters, control and non-ASCII
+// bytes as \xNN (a binary file listed as a text one must not garble the terminal).
+std::string excerpt(const std::vector<std::string_view>& fields) {
+  constexpr size_t kMaxShown = 80;
+  const std::string joined = fmt::format("{}", fmt::join(fields, " "));
+  std::string shown;
+  for (size_t i = 0; i < joined.size() && i < kMaxShown; ++i) {
+    const unsigned char c = static_cast<unsigned char>(joined[i]);
+    shown += c >= 0x20 && c < 0x7f ? std::string(1, char(c)) : fmt::format("\\x{:02x}", c);
+  }
+  return joined.size() > kMaxShown ? shown + "..." : shown;
+}
+
+}  // namespace
+
 Error malformedLine(const std::string& file, size_t line, const std::string& expected,
                     const std::vector<std::string_view>& fields) {
-  return Error(fmt::format("{}:{}: expected {}, found '{}'", file, line, expected, fmt::join(fields, " ")));
+  return Error(fmt::format("{}:{}: expected {}, found '{}'", file, line, expected, excerpt(fields)));
 }
 
 void throwReadError(const std::string& file) {

@@ -18,7 +18,8 @@ std::vector<std::string_view> splitFields(std::string_view line);
 // A finite number, the whole token.
 bool parseNumber(std::string_view token, double& value);
 
-// "<file>:<line>: expected <expected>, found '<fields joined>'"; `expected` e.g. "'timestamp filename'"
+// "<file>:<line>: expected <expected>, found '<the fields>'" (shown printable, at most 80
+// characters); `expected` e.g. "'timestamp filename'".
 Error malformedLine(const std::string& file, size_t line, const std::string& expected,
                     const std::vector<std::string_view>& fields);
 
