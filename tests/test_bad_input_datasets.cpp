@@ -7,8 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -59,16 +61,44 @@ void duplicateLine(const std::string& path, size_t line) {
 
 // ---- permissions -------------------------------------------------------------------------------
 
-// Root reads files whatever their mode, so chmod 000 alone tests nothing there. The action runs in
-// a child process which, under root, first becomes user nobody; it reports the Error's message.
+// chmod for the length of a scope: the folder must be removable afterwards.
+class ModeForScope {
+ public:
+  ModeForScope(std::string path, mode_t mode) : path_(std::move(path)) {
+    struct stat status {};
+    ::stat(path_.c_str(), &status);
+    previous_ = status.st_mode & 07777;
+    ::chmod(path_.c_str(), mode);
+  }
+  ~ModeForScope() { ::chmod(path_.c_str(), previous_); }
+
+ private:
+  std::string path_;
+  mode_t previous_ = 0;
+};
+
 struct UnprivilegedOutcome {
-  bool ran = false;  // false: the child could not give up root (e.g. no setuid in this container)
+  bool ran = false;  // false: running as root, the child could not become another user
   std::string error;
 };
 
-UnprivilegedOutcome errorAsUnprivilegedUser(const std::function<void()>& action) {
+// The Error that `action` throws while `locked` (under `dir`) has mode 000. Root reads files
+// whatever their mode, so the action runs in a child process which, under root, first becomes user
+// nobody; everything else under `dir` is made readable to all, whatever the umask, so that only
+// the lock denies anything.
+UnprivilegedOutcome errorWithPermissionDenied(const TempDir& dir, const std::string& locked,
+                                              const std::function<void()>& action) {
+  ::chmod(dir.path().parent_path().c_str(), 0755);
+  ::chmod(dir.path().c_str(), 0755);
+  for (const fs::directory_entry& entry : fs::recursive_directory_iterator(dir.path())) {
+    ::chmod(entry.path().c_str(), entry.is_directory() ? 0755 : 0644);
+  }
+  ModeForScope lock(locked, 0);
   int fds[2];
-  if (::pipe(fds) != 0) return {};
+  if (::pipe(fds) != 0) {
+    ADD_FAILURE() << "pipe: " << std::strerror(errno);
+    return {};
+  }
   std::fflush(nullptr);
   const pid_t child = ::fork();
   if (child == 0) {
@@ -97,30 +127,15 @@ UnprivilegedOutcome errorAsUnprivilegedUser(const std::function<void()>& action)
   ::close(fds[0]);
   int status = 0;
   ::waitpid(child, &status, 0);
+  const bool couldNotDropRoot = WIFEXITED(status) && WEXITSTATUS(status) == 3;
   outcome.ran = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  if (!outcome.ran && !couldNotDropRoot) ADD_FAILURE() << "the child process failed, status " << status;
   return outcome;
 }
 
-#define SKIP_UNLESS_RAN(outcome)                                                                \
-  if (!(outcome).ran)                                                                           \
-  GTEST_SKIP() << "running as root and could not become user nobody, so permissions cannot be " \
-                  "denied here"
-
-// chmod for the length of a scope: the folder must be removable afterwards.
-class ModeForScope {
- public:
-  ModeForScope(std::string path, mode_t mode) : path_(std::move(path)) {
-    struct stat status {};
-    ::stat(path_.c_str(), &status);
-    previous_ = status.st_mode & 07777;
-    ::chmod(path_.c_str(), mode);
-  }
-  ~ModeForScope() { ::chmod(path_.c_str(), previous_); }
-
- private:
-  std::string path_;
-  mode_t previous_ = 0;
-};
+#define SKIP_UNLESS_RAN(outcome) \
+  if (!(outcome).ran)            \
+  GTEST_SKIP() << "running as root and could not become user nobody, so permissions cannot be denied here"
 
 // ---- 1. lists out of time order ----------------------------------------------------------------
 
@@ -183,8 +198,9 @@ TEST(BadInputTumLists, BinaryFileListedAsTextIsQuotedPrintably) {
   EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
             (dir / "depth.txt") + ":1: expected 'timestamp filename', found '\\x89PNG'");
   writeText(dir / "depth.txt", std::string(200, '9') + "\n");
-  EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
-            (dir / "depth.txt") + ":1: expected 'timestamp filename', found '" + std::string(80, '9') + "...'");
+  EXPECT_EQ(
+      errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
+      (dir / "depth.txt") + ":1: expected 'timestamp filename', found '" + std::string(80, '9') + "...'");
 }
 
 // ---- 2. lists without images -------------------------------------------------------------------
@@ -206,8 +222,8 @@ TEST(BadInputTumLists, ListOfOnlyCommentsListsNoImages) {
 TEST(BadInputTumFiles, UnreadableFolderGivesTheSystemsReason) {
   TempDir dir("locked");
   writeTinyTum(dir);
-  ModeForScope locked(dir.path().string(), 0);
-  const UnprivilegedOutcome o = errorAsUnprivilegedUser([&] { openRgbdDataset(tumSpec(dir)); });
+  const UnprivilegedOutcome o =
+      errorWithPermissionDenied(dir, dir.path().string(), [&] { openRgbdDataset(tumSpec(dir)); });
   SKIP_UNLESS_RAN(o);
   EXPECT_EQ(o.error, tumSpec(dir) + ": cannot read the folder: Permission denied");
 }
@@ -216,8 +232,8 @@ TEST(BadInputTumFiles, UnreadableListGivesTheSystemsReason) {
   TempDir dir("locked");
   writeTinyTum(dir);
   for (const char* list : {"depth.txt", "rgb.txt", "groundtruth.txt"}) {
-    ModeForScope locked(dir / list, 0);
-    const UnprivilegedOutcome o = errorAsUnprivilegedUser([&] { openRgbdDataset(tumSpec(dir)); });
+    const UnprivilegedOutcome o =
+        errorWithPermissionDenied(dir, dir / list, [&] { openRgbdDataset(tumSpec(dir)); });
     SKIP_UNLESS_RAN(o);
     EXPECT_EQ(o.error, (dir / list) + ": cannot open for reading: Permission denied");
   }
@@ -226,8 +242,8 @@ TEST(BadInputTumFiles, UnreadableListGivesTheSystemsReason) {
 TEST(BadInputTumFiles, UnreadableImageGivesTheSystemsReason) {
   TempDir dir("locked");
   writeTinyTum(dir);
-  ModeForScope locked(dir / "depth/1.png", 0);
-  const UnprivilegedOutcome o = errorAsUnprivilegedUser([&] { readEveryFrame(tumSpec(dir)); });
+  const UnprivilegedOutcome o =
+      errorWithPermissionDenied(dir, dir / "depth/1.png", [&] { readEveryFrame(tumSpec(dir)); });
   SKIP_UNLESS_RAN(o);
   EXPECT_EQ(o.error, (dir / "depth.txt") + ":5: " + (dir / "depth/1.png") +
                          ": cannot open for reading: Permission denied");
@@ -403,15 +419,12 @@ TEST(BadInputRaw, UnreadableFileOrDirectoryGivesTheReason) {
   TempDir dir("raw");
   const std::string path = dir / "seq.raw";
   writeRaw(path, 2, {7, 5});
-  {
-    ModeForScope locked(path, 0);
-    const UnprivilegedOutcome o = errorAsUnprivilegedUser([&] { openRgbdDataset(rawSpec(path)); });
-    SKIP_UNLESS_RAN(o);
-    EXPECT_EQ(o.error, rawSpec(path) + ": cannot open for reading: Permission denied");
-  }
   fs::create_directory(dir / "folder.raw");
   EXPECT_EQ(errorOf([&] { openRgbdDataset(rawSpec(dir / "folder.raw")); }),
             rawSpec(dir / "folder.raw") + ": is a directory");
+  const UnprivilegedOutcome o = errorWithPermissionDenied(dir, path, [&] { openRgbdDataset(rawSpec(path)); });
+  SKIP_UNLESS_RAN(o);
+  EXPECT_EQ(o.error, rawSpec(path) + ": cannot open for reading: Permission denied");
 }
 
 TEST(BadInputRaw, TruncatedFrameThroughTheBinaryKeepsTheFramesBeforeIt) {

@@ -88,7 +88,9 @@
 // ---- raw:<file> ----------------------------------------------------------------------------------
 // SLAMBench .raw: per frame uint32 w, uint32 h, w*h uint16 depth (mm), uint32 w, uint32 h, w*h*3
 // RGB bytes, all little-endian. No intrinsics, no ground truth, timestamps frame / 30 s. The frame
-// count is known when the file size is a whole number of frames of the first frame's sizes.
+// count is known when the file size is a whole number of frames of the first frame's sizes. Each
+// side must be 1..8192 and every frame the first one's size; a header's sizes are checked against
+// what is left of the file before anything is allocated (errors name the frame and byte offset).
 #pragma once
 
 #include <Eigen/Geometry>
@@ -119,7 +121,7 @@ struct RgbdFrame {
 class RgbdDataset {
  public:
   virtual ~RgbdDataset() = default;
-  // e.g. "tum:/data/fr1_rpy_250 (250 frames, 640x480, freiburg1 intrinsics)"
+  // e.g. "tum:/data/fr1_rpy_250 (250 frames, 640x480, TUM freiburg1 intrinsics)"
   virtual std::string description() const = 0;
   virtual uint2 depthSize() const = 0;
   // Of the depth image; nullopt when the format has none (raw).
