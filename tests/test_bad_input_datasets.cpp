@@ -163,18 +163,18 @@ TEST(BadInputTumLists, RgbGroundTruthAndAssociationsOutOfOrderNameTheLine) {
   swapLines(dir / "rgb.txt", 4, 5);  // 100.01 and 100.043333
   EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
             (dir / "rgb.txt") +
-                ":5: timestamp 100.01 is earlier than line 4's 100.043333 (the list must be in time "
+                ":5: timestamp 100.010000 is earlier than line 4's 100.043333 (the list must be in time "
                 "order)");
   swapLines(dir / "rgb.txt", 4, 5);
   swapLines(dir / "groundtruth.txt", 2, 3);  // 99.90 and 99.91
   EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
             (dir / "groundtruth.txt") +
-                ":3: timestamp 99.9 is earlier than line 2's 99.91 (the list must be in "
+                ":3: timestamp 99.9000 is earlier than line 2's 99.9100 (the list must be in "
                 "time order)");
   swapLines(dir / "groundtruth.txt", 2, 3);
   duplicateLine(dir / "groundtruth.txt", 3);
   EXPECT_EQ(errorOf([&] { openRgbdDataset(tumSpec(dir)); }),
-            (dir / "groundtruth.txt") + ":4: timestamp 99.91 repeats line 3's (a duplicated line?)");
+            (dir / "groundtruth.txt") + ":4: timestamp 99.9100 repeats line 3's (a duplicated line?)");
 
   // ICL-NUIM's layout: associations.txt and the frame-numbered ground truth.
   writeText(dir / "associations.txt", "1 depth/1.png 1 rgb/1.png\n0 depth/0.png 0 rgb/0.png\n");

@@ -55,17 +55,18 @@ void throwReadError(const std::string& file) {
   throw Error(fmt::format("{}: read error: {}", file, errno ? std::strerror(errno) : "unknown reason"));
 }
 
-void TimeOrder::check(double time, size_t line) {
+void TimeOrder::check(double time, std::string_view written, size_t line) {
   if (previousLine_ && time < previousTime_) {
     throw Error(
         fmt::format("{}:{}: timestamp {} is earlier than line {}'s {} (the list must be in time order)",
-                    file_, line, time, previousLine_, previousTime_));
+                    file_, line, written, previousLine_, previousWritten_));
   }
   if (previousLine_ && time == previousTime_) {
-    throw Error(fmt::format("{}:{}: timestamp {} repeats line {}'s (a duplicated line?)", file_, line, time,
-                            previousLine_));
+    throw Error(fmt::format("{}:{}: timestamp {} repeats line {}'s (a duplicated line?)", file_, line,
+                            written, previousLine_));
   }
   previousTime_ = time;
+  previousWritten_ = written;
   previousLine_ = line;
 }
 

@@ -48,11 +48,13 @@ size_t forEachDataLine(const std::string& file, OnLine onLine) {
 class TimeOrder {
  public:
   explicit TimeOrder(std::string file) : file_(std::move(file)) {}
-  void check(double time, size_t line);
+  // `written`: the timestamp as the file writes it, for the message.
+  void check(double time, std::string_view written, size_t line);
 
  private:
   std::string file_;
   double previousTime_ = 0;
+  std::string previousWritten_;
   size_t previousLine_ = 0;  // 0: none yet
 };
 

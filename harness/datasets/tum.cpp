@@ -65,7 +65,7 @@ std::vector<TimedImage> readImageList(const fs::path& directory, const std::stri
     if (fields.size() != 2 || !parseNumber(fields[0], time)) {
       throw malformedLine(file, line, "'timestamp filename'", fields);
     }
-    order.check(time, line);
+    order.check(time, fields[0], line);
     list.push_back({time, {(directory / std::string(fields[1])).string(), file, line}});
   });
   if (list.empty()) throw Error(fmt::format("{} lists no images", file));
@@ -94,7 +94,7 @@ std::vector<FrameEntry> readAssociations(const fs::path& directory, const std::s
     const size_t d = depthFirst ? 1 : 3, c = depthFirst ? 3 : 1;
     FrameEntry entry;
     entry.time = depthFirst ? firstTime : secondTime;
-    order.check(entry.time, line);
+    order.check(entry.time, fields[depthFirst ? 0 : 2], line);
     entry.depth = {(directory / std::string(fields[d])).string(), file, line};
     entry.rgb = {(directory / std::string(fields[c])).string(), file, line};
     frames.push_back(std::move(entry));
@@ -109,7 +109,7 @@ void requireTimeOrder(const std::string& file) {
   TimeOrder order(file);
   forEachDataLine(file, [&](const std::vector<std::string_view>& fields, size_t line) {
     double time = 0;
-    if (parseNumber(fields[0], time)) order.check(time, line);
+    if (parseNumber(fields[0], time)) order.check(time, fields[0], line);
   });
 }
 
