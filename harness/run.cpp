@@ -154,10 +154,11 @@ constexpr double kGroundTruthMargin = 0.02;
 
 class RunSession {
  public:
-  RunSession(ResolvedRun run, const RunOptions& options, RunFolder& folder)
+  RunSession(ResolvedRun run, const RunOptions& options, RunFolder& folder, std::ostream& console)
       : run_(std::move(run)),
         options_(options),
         folder_(folder),
+        console_(console),
         progress_(!options.quiet && isatty(STDERR_FILENO)) {
     report_.set = run_.set;
     report_.backend = run_.backend;
@@ -227,7 +228,11 @@ class RunSession {
                       "config's params)",
                       run_.dataset));
     report_.camera = camera;
-    report_.cameraSource = params.camera ? "parameter camera" : "dataset";
+    report_.cameraSource = params.camera ? "parameter camera" : dataset_->intrinsicsSource();
+    if (!options_.quiet)
+      console_ << fmt::format("camera: fx {} fy {} cx {} cy {} ({})\n", camera->fx, camera->fy, camera->cx,
+                              camera->cy, report_.cameraSource)
+               << std::flush;
     if (!runsOnGpu(run_.backend)) checkHostMemory(params);
     kernels_ = makeKFusionKernels(run_.backend, run_.params);
     report_.device = kernels_->device().info();
@@ -395,6 +400,7 @@ class RunSession {
   ResolvedRun run_;
   const RunOptions& options_;
   RunFolder& folder_;
+  std::ostream& console_;
   RunReport report_;
   ProgressLine progress_;
   std::unique_ptr<FramesCsv> csv_;
@@ -417,7 +423,7 @@ RunResult runBenchmark(const RunOptions& options, std::ostream& console) {
   ResolvedRun run = resolveRun(options);
   stopIfInterrupted();
   RunFolder folder(options.out.empty() ? defaultOutDir(run.set, run.backend) : options.out, options.force);
-  RunSession session(std::move(run), options, folder);
+  RunSession session(std::move(run), options, folder, console);
   try {
     session.execute();
   } catch (...) {
