@@ -349,11 +349,12 @@ TEST(BadInputImages, HugeImageThroughTheBinaryKeepsTheFramesBeforeIt) {
   EXPECT_EQ(readLines(run + "/trajectory.txt").size(), 3u) << "a header and the two frames";
 
   claimPngSize(dir / "depth/0.png", 1000000, 1000000);
+  const std::string second = dir / "run2";
   const BinaryOutcome first =
       runSlamperfBinary(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
-                                    shellQuoted(tumSpec(dir)), shellQuoted(run)),
+                                    shellQuoted(tumSpec(dir)), shellQuoted(second)),
                         dir);
-  expectFailedRun(first, run,
+  expectFailedRun(first, second,
                   (dir / "depth.txt") + ":4: " + (dir / "depth/0.png") +
                       ": image too large: 1000000x1000000 (each side at most 8192)");
 }
@@ -509,7 +510,7 @@ TEST(DatasetsCamera, BinaryPrintsTheCameraAndRecordsWhereItCameFrom) {
   writeTinyTum(dir, kRunSize);
   const std::string run = dir / "run";
   auto runWith = [&](const std::string& extra) {
-    return runSlamperfBinary(fmt::format("run kfusion {} {} --frames 2 --dataset {} --out {}", kRunArgs,
+    return runSlamperfBinary(fmt::format("run kfusion {} {} --frames 2 --dataset {} --out {} --force", kRunArgs,
                                          extra, shellQuoted(tumSpec(dir)), shellQuoted(run)),
                              dir);
   };
