@@ -120,10 +120,11 @@ SLAMPERF_HD TrackData trackPoint(const float3& vertex, const float3& normal, Ima
   const float maxU = refVertex.size.x - 1.0f, maxV = refVertex.size.y - 1.0f;
   const bool inside = (u >= 0) & (u <= maxU) & (v >= 0) & (v <= maxV);
   // The pixel (u, v) falls in when inside; the clamp (which also maps NaN to 0) only keeps
-  // the reads of rejected pixels in bounds.
-  const unsigned rx = unsigned(int(clampf(u, 0, maxU))), ry = unsigned(int(clampf(v, 0, maxV)));
-  const float3& refN = refNormal(rx, ry);
-  const float3& refV = refVertex(rx, ry);
+  // the reads of rejected pixels in bounds. An int pixel, so that SIMD loops gather with 32-bit
+  // indices.
+  const int2 ref = {int(clampf(u, 0, maxU)), int(clampf(v, 0, maxV))};
+  const float3& refN = refNormal(ref);
+  const float3& refV = refVertex(ref);
   const float3 referenceNormal = make3(refN.x, refN.y, refN.z);
   const float3 diff = make3(refV.x, refV.y, refV.z) - world;
   const bool tooFar = length(diff) > distThreshold;
@@ -188,8 +189,11 @@ struct VolumeView {
   }
   SLAMPERF_HD float tsdf(int x, int y, int z) const { return at(x, y, z).x * kShortToTsdf; }
   // The stored TSDF (tsdf * 32766) of voxel i. On the host it is read as the voxel's 32-bit word
-  // (tsdf in the low half): GCC can vectorise gathers of 32-bit words, not of 16-bit ones.
-  SLAMPERF_HD short storedTsdf(size_t i) const {
+  // (tsdf in the low half): GCC can vectorise gathers of 32-bit words, not of 16-bit ones. Voxel
+  // indices are int (a volume has at most 1024^3 = 2^30 voxels, params.cpp): with 64-bit ones,
+  // AVX2 gathers take 4 voxels an instruction instead of 8 and the index arithmetic has no vector
+  // multiply.
+  SLAMPERF_HD short storedTsdf(int i) const {
 #if defined(__CUDA_ARCH__)
     return data[i].x;
 #else
@@ -219,13 +223,12 @@ SLAMPERF_HD float interpVoxel(const VolumeView& v, float3 g) {
   const float fx = g.x - bx, fy = g.y - by, fz = g.z - bz;
   const int sx = int(v.size.x), sy = int(v.size.y), sz = int(v.size.z);
   // Offsets of the +x, +y and +z neighbours; at the grid's edge they are 0 (clamped).
-  const size_t x0 = size_t(clampi(bx, 0, sx - 1)), y0 = size_t(clampi(by, 0, sy - 1)),
-               z0 = size_t(clampi(bz, 0, sz - 1));
-  const size_t dx = (bx >= 0 && bx < sx - 1) ? 1 : 0;
-  const size_t dy = (by >= 0 && by < sy - 1) ? size_t(sx) : 0;
-  const size_t dz = (bz >= 0 && bz < sz - 1) ? size_t(sx) * sy : 0;
-  const size_t i = x0 + size_t(sx) * (y0 + size_t(sy) * z0);
-  auto value = [&](size_t offset) { return float(v.storedTsdf(i + offset)); };
+  const int x0 = clampi(bx, 0, sx - 1), y0 = clampi(by, 0, sy - 1), z0 = clampi(bz, 0, sz - 1);
+  const int dx = (bx >= 0 && bx < sx - 1) ? 1 : 0;
+  const int dy = (by >= 0 && by < sy - 1) ? sx : 0;
+  const int dz = (bz >= 0 && bz < sz - 1) ? sx * sy : 0;
+  const int i = x0 + sx * (y0 + sy * z0);
+  auto value = [&](int offset) { return float(v.storedTsdf(i + offset)); };
   const float c00 = value(0) * (1 - fx) + value(dx) * fx;
   const float c10 = value(dy) * (1 - fx) + value(dy + dx) * fx;
   const float c01 = value(dz) * (1 - fx) + value(dz + dx) * fx;
@@ -237,10 +240,11 @@ SLAMPERF_HD float interpTsdf(const VolumeView& v, float3 pos) { return interpVox
 
 // The TSDF of the voxel nearest to a position in voxel units (edge voxels outside the grid).
 SLAMPERF_HD float nearestVoxel(const VolumeView& v, float3 g) {
-  const size_t x = size_t(clampi(int(floorf(g.x + 0.5f)), 0, int(v.size.x) - 1));
-  const size_t y = size_t(clampi(int(floorf(g.y + 0.5f)), 0, int(v.size.y) - 1));
-  const size_t z = size_t(clampi(int(floorf(g.z + 0.5f)), 0, int(v.size.z) - 1));
-  return v.storedTsdf(x + v.size.x * (y + v.size.y * z)) * kShortToTsdf;
+  const int sx = int(v.size.x), sy = int(v.size.y), sz = int(v.size.z);
+  const int x = clampi(int(floorf(g.x + 0.5f)), 0, sx - 1);
+  const int y = clampi(int(floorf(g.y + 0.5f)), 0, sy - 1);
+  const int z = clampi(int(floorf(g.z + 0.5f)), 0, sz - 1);
+  return v.storedTsdf(x + sx * (y + sy * z)) * kShortToTsdf;
 }
 
 // TSDF gradient (per metre, up to a factor of 2): central differences one voxel apart of the
@@ -250,15 +254,14 @@ SLAMPERF_HD float3 gradTsdf(const VolumeView& v, float3 pos) {
   const float3 g = toVoxel(v, pos);
   const int bx = int(floorf(g.x)), by = int(floorf(g.y)), bz = int(floorf(g.z));
   const float fx = g.x - bx, fy = g.y - by, fz = g.z - bz;
-  size_t xs[4], ys[4], zs[4];  // coordinates b - 1 .. b + 2, clamped to the grid
+  const int sx = int(v.size.x), sy = int(v.size.y), sz = int(v.size.z);
+  int xs[4], ys[4], zs[4];  // coordinates b - 1 .. b + 2, clamped to the grid
   for (int i = 0; i < 4; ++i) {
-    xs[i] = size_t(clampi(bx - 1 + i, 0, int(v.size.x) - 1));
-    ys[i] = size_t(clampi(by - 1 + i, 0, int(v.size.y) - 1));
-    zs[i] = size_t(clampi(bz - 1 + i, 0, int(v.size.z) - 1));
+    xs[i] = clampi(bx - 1 + i, 0, sx - 1);
+    ys[i] = clampi(by - 1 + i, 0, sy - 1);
+    zs[i] = clampi(bz - 1 + i, 0, sz - 1);
   }
-  auto value = [&](int i, int j, int k) {
-    return float(v.storedTsdf(xs[i] + v.size.x * (ys[j] + v.size.y * zs[k])));
-  };
+  auto value = [&](int i, int j, int k) { return float(v.storedTsdf(xs[i] + sx * (ys[j] + sy * zs[k]))); };
   auto trilinear = [&](auto corner) {  // corner(a, b, c) for the cell's corners a, b, c in {0, 1}
     const float c00 = corner(0, 0, 0) * (1 - fx) + corner(1, 0, 0) * fx;
     const float c10 = corner(0, 1, 0) * (1 - fx) + corner(1, 1, 0) * fx;
@@ -296,8 +299,8 @@ SLAMPERF_HD short2 tsdfUpdated(short2 voxel, float3 pos, ImageView<const float> 
   const float u = cam.x / cam.z + 0.5f, v = cam.y / cam.z + 0.5f;
   const float maxU = depth.size.x - 1.0f, maxV = depth.size.y - 1.0f;
   const bool inside = (pos.z >= 0.0001f) & (u >= 0) & (u <= maxU) & (v >= 0) & (v <= maxV);
-  // The clamped index is always safe to read; its sample only counts when inside.
-  const float d = depth.data[int(clampf(u, 0, maxU)) + depth.size.x * int(clampf(v, 0, maxV))];
+  // The clamped pixel is always safe to read; its sample only counts when inside.
+  const float d = depth(int2{int(clampf(u, 0, maxU)), int(clampf(v, 0, maxV))});
   // Distance along the ray, not along z: scale the z difference by the ray's length per unit z.
   const float diff = (d - pos.z) * sqrtf(1 + sq(pos.x / pos.z) + sq(pos.y / pos.z));
   const float sdf = minf(1.0f, diff / mu);

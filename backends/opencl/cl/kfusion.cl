@@ -348,14 +348,16 @@ INLINE Volume makeVolume(global short* data, uint4 size, float4 dim) {
   return v;
 }
 
-INLINE size_t voxelIndex(Volume v, uint x, uint y, uint z) { return x + v.sx * (y + v.sy * (size_t)z); }
+// Voxel indices are int, as in math.h: at most 2^30 voxels, and CPU compilers gather 8 voxels an
+// AVX2 instruction with 32-bit indices, 4 with 64-bit ones.
+INLINE int voxelIndex(Volume v, int x, int y, int z) { return x + (int)v.sx * (y + (int)v.sy * z); }
 // The stored TSDF (tsdf * 32766) of voxel i, read as the voxel's 32-bit word where the tsdf is
 // its low half: CPU compilers vectorise gathers of 32-bit words, not of 16-bit ones.
-INLINE short storedTsdf(Volume v, size_t i) {
+INLINE short storedTsdf(Volume v, int i) {
 #ifdef __ENDIAN_LITTLE__
   return (short)((global const int*)v.data)[i];
 #else
-  return v.data[2 * i];
+  return v.data[2 * (size_t)i];
 #endif
 }
 INLINE float voxelTsdf(Volume v, int x, int y, int z) {
@@ -378,13 +380,12 @@ INLINE float interpVoxel(Volume v, Vec3 g) {
   const int bx = floorToInt(g.x), by = floorToInt(g.y), bz = floorToInt(g.z);
   const float fx = g.x - bx, fy = g.y - by, fz = g.z - bz;
   const int sx = (int)v.sx, sy = (int)v.sy, sz = (int)v.sz;
-  const size_t x0 = (size_t)clampi(bx, 0, sx - 1), y0 = (size_t)clampi(by, 0, sy - 1),
-               z0 = (size_t)clampi(bz, 0, sz - 1);
+  const int x0 = clampi(bx, 0, sx - 1), y0 = clampi(by, 0, sy - 1), z0 = clampi(bz, 0, sz - 1);
   // Offsets of the +x, +y and +z neighbours in voxels; 0 at the grid's edge (clamped).
-  const size_t dx = (bx >= 0 && bx < sx - 1) ? 1 : 0;
-  const size_t dy = (by >= 0 && by < sy - 1) ? (size_t)sx : 0;
-  const size_t dz = (bz >= 0 && bz < sz - 1) ? (size_t)sx * sy : 0;
-  const size_t i = x0 + (size_t)sx * (y0 + (size_t)sy * z0);
+  const int dx = (bx >= 0 && bx < sx - 1) ? 1 : 0;
+  const int dy = (by >= 0 && by < sy - 1) ? sx : 0;
+  const int dz = (bz >= 0 && bz < sz - 1) ? sx * sy : 0;
+  const int i = x0 + sx * (y0 + sy * z0);
   const float c00 = storedTsdf(v, i) * (1 - fx) + storedTsdf(v, i + dx) * fx;
   const float c10 = storedTsdf(v, i + dy) * (1 - fx) + storedTsdf(v, i + dy + dx) * fx;
   const float c01 = storedTsdf(v, i + dz) * (1 - fx) + storedTsdf(v, i + dz + dx) * fx;
@@ -531,7 +532,7 @@ kernel void integrateRows(global short* restrict volume, uint4 size, float4 dim,
   const Vec3 base = voxelRowBase(vs, invTrack, y, z), xStep = voxelRowStep(vs, invTrack);
   const float maxZ = as_float(*deepestBits) + mu;
   const int2 range = rowInFrustum(base, xStep, K, depthWidth, depthHeight, (int)size.x, maxZ);
-  global short* row = volume + 2 * voxelIndex(v, 0, y, z);
+  global short* row = volume + 2 * (size_t)voxelIndex(v, 0, y, z);
   for (int x = range.x; x < range.y; ++x)
     tsdfUpdate(row + 2 * x, add3(base, scale3(xStep, (float)x)), depth, depthWidth, depthHeight, K, mu,
                maxWeight);
@@ -549,7 +550,7 @@ kernel void integrateColumns(global short* restrict volume, uint4 size, float4 d
   const Vec3 xStep = voxelRowStep(vs, invTrack);
   for (uint z = 0; z < size.z; ++z) {
     const Vec3 base = voxelRowBase(vs, invTrack, y, z);
-    tsdfUpdate(volume + 2 * voxelIndex(v, x, y, z), add3(base, scale3(xStep, (float)x)), depth, depthWidth,
+    tsdfUpdate(volume + 2 * (size_t)voxelIndex(v, x, y, z), add3(base, scale3(xStep, (float)x)), depth, depthWidth,
                depthHeight, K, mu, maxWeight);
   }
 }
