@@ -1,5 +1,5 @@
-// Small datasets that dataset tests write for themselves (a five-frame TUM folder, .raw files),
-// the temporary folders they live in, and running the slamperf binary on them.
+// Small datasets that dataset tests write for themselves (a five-frame TUM folder, .raw files, PNGs
+// whose headers lie); the folders they live in and the binary runner are run_support.h's.
 #pragma once
 
 #include <fmt/format.h>
@@ -20,33 +20,12 @@
 #include "common/device.h"
 #include "datasets/dataset.h"
 #include "image_io.h"
+#include "run_support.h"
 
 namespace slamperf {
 
 namespace fs = std::filesystem;
-
-// A fresh directory under the system's temporary directory, removed with everything in it.
-class TempDir {
- public:
-  explicit TempDir(const std::string& name) {
-    static std::atomic<int> counter{0};
-    const auto* test = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("slamperf_" + std::string(test ? test->name() : "test") + "_" + std::to_string(::getpid()) +
-             "_" + std::to_string(counter++)) /
-            name;
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_.parent_path(), ec);
-  }
-  const fs::path& path() const { return path_; }
-  std::string operator/(const std::string& child) const { return (path_ / child).string(); }
-
- private:
-  fs::path path_;
-};
+using namespace slamperf::test;  // NOLINT: the temporary folders, files and the binary runner
 
 // Runs `action`, expecting an Error whose message contains every one of `parts`.
 inline void expectErrorContaining(const std::function<void()>& action,
@@ -59,11 +38,6 @@ inline void expectErrorContaining(const std::function<void()>& action,
     for (const std::string& part : parts) EXPECT_NE(message.find(part), std::string::npos) << message;
     EXPECT_EQ(message.find('\n'), std::string::npos) << "one-line message expected: " << message;
   }
-}
-
-inline void writeText(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
 }
 
 inline constexpr uint2 kTinySize{8, 6};
@@ -133,26 +107,6 @@ inline void writeRaw(const std::string& path, size_t frames, uint2 size) {
   for (size_t i = 0; i < frames; ++i) appendRawFrame(out, rawTestFrame(i, size));
 }
 
-inline std::string readText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-inline std::string shellQuoted(const std::string& s) {
-  std::string quoted = "'";
-  for (char c : s) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return quoted + "'";
-}
-
-inline std::vector<std::string> readLines(const std::string& path) {
-  std::vector<std::string> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
-}
-
 inline void writeLines(const std::string& path, const std::vector<std::string>& lines) {
   std::string text;
   for (const std::string& line : lines) text += line + "\n";
@@ -182,27 +136,6 @@ inline void claimPngSize(const std::string& path, uint32_t width, uint32_t heigh
   putBigEndian32(bytes, 20, height);
   putBigEndian32(bytes, 29, crc32(reinterpret_cast<const uint8_t*>(bytes.data()) + 12, 17));
   writeText(path, bytes);
-}
-
-struct BinaryOutcome {
-  int exitCode = -1;  // -1: killed by a signal (a crash, or the timeout)
-  std::string out, err;
-};
-
-// Runs the slamperf binary with `args` (shell words, quoted where needed), killed after
-// `timeoutS` seconds; stdout and stderr go to files in `dir`.
-inline BinaryOutcome runSlamperfBinary(const std::string& args, const TempDir& dir, int timeoutS = 60) {
-  const std::string out = dir / "stdout.txt", err = dir / "stderr.txt";
-  const std::string command =
-      fmt::format("timeout -s KILL {} {} {} >{} 2>{}", timeoutS, shellQuoted(SLAMPERF_BINARY), args,
-                  shellQuoted(out), shellQuoted(err));
-  const int status = std::system(command.c_str());
-  BinaryOutcome outcome;
-  // timeout(1) reports a killed command as 128 + 9.
-  outcome.exitCode = WIFEXITED(status) && WEXITSTATUS(status) != 137 ? WEXITSTATUS(status) : -1;
-  outcome.out = readText(out);
-  outcome.err = readText(err);
-  return outcome;
 }
 
 }  // namespace slamperf

@@ -28,24 +28,28 @@ inline ::testing::AssertionResult contains(const std::string& text, const std::s
 }
 #define EXPECT_CONTAINS(text, part) EXPECT_TRUE(::slamperf::test::contains(text, part))
 
-// A fresh folder under the system's temporary folder, removed with everything in it.
+// A fresh folder under the system's temporary folder, removed with everything in it. With a
+// name, the folder of that name inside it (datasets take the camera from their folder's name).
 class TempDir {
  public:
-  TempDir() {
+  explicit TempDir(const std::string& name = "") {
     std::string pattern = (std::filesystem::temp_directory_path() / "slamperf_test_XXXXXX").string();
     if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
+    root_ = pattern;
+    path_ = name.empty() ? root_ : root_ / name;
+    std::filesystem::create_directories(path_);
   }
   ~TempDir() {
     std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
+    std::filesystem::remove_all(root_, ec);
   }
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
   std::string operator/(const std::string& name) const { return (path_ / name).string(); }
 
  private:
-  std::filesystem::path path_;
+  std::filesystem::path root_, path_;
 };
 
 inline std::string readText(const std::string& path) {
@@ -74,21 +78,32 @@ inline std::vector<std::string> split(const std::string& line, char separator) {
   return fields;
 }
 
-inline std::string quoted(const std::string& s) { return "'" + s + "'"; }
+inline std::vector<std::string> readLines(const std::string& path) { return lines(readText(path)); }
+
+// One shell word: single quotes, with any single quote inside escaped.
+inline std::string quoted(const std::string& s) {
+  std::string word = "'";
+  for (char c : s) word += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return word + "'";
+}
 
 struct Outcome {
-  int exitCode = -1;
+  int exitCode = -1;  // -1: killed by a signal (a crash, or the timeout)
   std::string out, err;
 };
 
-// Runs the slamperf binary with `args` (shell words, already quoted where needed), in `cwd` if given.
-inline Outcome runSlamperf(const std::string& args, const TempDir& dir, const std::string& cwd = "") {
+// Runs the slamperf binary with `args` (shell words, already quoted where needed), in `cwd` if
+// given, killed after `timeoutS` seconds; stdout and stderr go to files in `dir`.
+inline Outcome runSlamperf(const std::string& args, const TempDir& dir, const std::string& cwd = "",
+                           int timeoutS = 120) {
   const std::string out = dir / "stdout.txt", err = dir / "stderr.txt";
-  const std::string command = (cwd.empty() ? "" : "cd " + quoted(cwd) + " && ") + quoted(SLAMPERF_BINARY) +
-                              " " + args + " >" + quoted(out) + " 2>" + quoted(err);
+  const std::string command = (cwd.empty() ? "" : "cd " + quoted(cwd) + " && ") +
+                              fmt::format("timeout -s KILL {} ", timeoutS) + quoted(SLAMPERF_BINARY) + " " + args +
+                              " >" + quoted(out) + " 2>" + quoted(err);
   const int status = std::system(command.c_str());
   Outcome o;
-  o.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  // timeout(1) reports a killed command as 128 + 9.
+  o.exitCode = WIFEXITED(status) && WEXITSTATUS(status) != 137 ? WEXITSTATUS(status) : -1;
   o.out = readText(out);
   o.err = readText(err);
   return o;

@@ -325,7 +325,7 @@ size_t frameRows(const std::string& runDir) { return readLines(runDir + "/frames
 
 // A bad-input run: exit code 2, one line on stderr naming the cause, and a run folder whose
 // summary.json records the failure with the same message.
-void expectFailedRun(const BinaryOutcome& o, const std::string& runDir, const std::string& message) {
+void expectFailedRun(const Outcome& o, const std::string& runDir, const std::string& message) {
   EXPECT_EQ(o.exitCode, 2) << o.err;
   EXPECT_EQ(o.err, "slamperf: error: " + message + "\n");
   const nlohmann::json summary = readSummary(runDir);
@@ -338,9 +338,9 @@ TEST(BadInputImages, HugeImageThroughTheBinaryKeepsTheFramesBeforeIt) {
   writeTinyTum(dir, kRunSize);
   claimPngSize(dir / "depth/3.png", 40000, 40000);  // the third frame (depth 2 has no rgb)
   const std::string run = dir / "run";
-  const BinaryOutcome o =
-      runSlamperfBinary(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
-                                    shellQuoted(tumSpec(dir)), shellQuoted(run)),
+  const Outcome o =
+      runSlamperf(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
+                                    quoted(tumSpec(dir)), quoted(run)),
                         dir);
   expectFailedRun(o, run,
                   (dir / "depth.txt") + ":7: " + (dir / "depth/3.png") +
@@ -350,9 +350,9 @@ TEST(BadInputImages, HugeImageThroughTheBinaryKeepsTheFramesBeforeIt) {
 
   claimPngSize(dir / "depth/0.png", 1000000, 1000000);
   const std::string second = dir / "run2";
-  const BinaryOutcome first =
-      runSlamperfBinary(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
-                                    shellQuoted(tumSpec(dir)), shellQuoted(second)),
+  const Outcome first =
+      runSlamperf(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
+                                    quoted(tumSpec(dir)), quoted(second)),
                         dir);
   expectFailedRun(first, second,
                   (dir / "depth.txt") + ":4: " + (dir / "depth/0.png") +
@@ -434,9 +434,9 @@ TEST(BadInputRaw, TruncatedFrameThroughTheBinaryKeepsTheFramesBeforeIt) {
   const uint64_t frameBytes = 16 + uint64_t(kRunSize.x) * kRunSize.y * 5;
   writeRaw(path, 3, kRunSize);
   fs::resize_file(path, 3 * frameBytes - 100);
-  const BinaryOutcome o = runSlamperfBinary(
+  const Outcome o = runSlamperf(
       fmt::format("run kfusion {} --quiet --param camera=60,60,31.5,23.5 --dataset {} --out {}", kRunArgs,
-                  shellQuoted(rawSpec(path)), shellQuoted(run)),
+                  quoted(rawSpec(path)), quoted(run)),
       dir);
   expectFailedRun(
       o, run,
@@ -510,13 +510,13 @@ TEST(DatasetsCamera, BinaryPrintsTheCameraAndRecordsWhereItCameFrom) {
   writeTinyTum(dir, kRunSize);
   const std::string run = dir / "run";
   auto runWith = [&](const std::string& extra) {
-    return runSlamperfBinary(fmt::format("run kfusion {} {} --frames 2 --dataset {} --out {} --force", kRunArgs,
-                                         extra, shellQuoted(tumSpec(dir)), shellQuoted(run)),
+    return runSlamperf(fmt::format("run kfusion {} {} --frames 2 --dataset {} --out {} --force", kRunArgs,
+                                         extra, quoted(tumSpec(dir)), quoted(run)),
                              dir);
   };
   auto firstLine = [](const std::string& text) { return text.substr(0, text.find('\n')); };
 
-  BinaryOutcome o = runWith("");
+  Outcome o = runWith("");
   ASSERT_EQ(o.exitCode, 0) << o.err;
   const std::string fromName = "TUM freiburg1, from the folder name 'fr1_tiny'";
   EXPECT_EQ(firstLine(o.out), "camera: fx 517.3 fy 516.5 cx 318.6 cy 255.3 (" + fromName + ")");

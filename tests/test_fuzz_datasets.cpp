@@ -233,7 +233,7 @@ void expectReadsOrFailsCleanly(const std::string& spec, const std::string& named
 
 // A run folder after `slamperf run`: complete, or a summary.json recording the failure; never a
 // temporary file.
-void expectRunFolderWhole(const BinaryOutcome& o, const fs::path& runDir, const std::string& caseName) {
+void expectRunFolderWhole(const Outcome& o, const fs::path& runDir, const std::string& caseName) {
   ASSERT_TRUE(o.exitCode == 0 || o.exitCode == 2) << caseName << ": exit code " << o.exitCode << "\n"
                                                   << o.err;
   if (o.exitCode == 2) {
@@ -306,10 +306,10 @@ TEST(DatasetsFuzz, MutatedTumFoldersAndRawFilesReadOrFailWithOneLineNamingTheFil
     if (c % kBinaryEvery == 0) {
       TempDir runDir("run_" + name);
       const fs::path run = runDir.path() / "run";
-      const BinaryOutcome o = runSlamperfBinary(
+      const Outcome o = runSlamperf(
           fmt::format("run kfusion --backend cpp --quiet --param volume.resolution=32 --dataset {} --out {}",
-                      shellQuoted("tum:" + folder.string()), shellQuoted(run.string())),
-          runDir, 50);
+                      quoted("tum:" + folder.string()), quoted(run.string())),
+          runDir, "", 50);
       expectRunFolderWhole(o, run, name);
       ++binaryRuns;
     }
@@ -329,12 +329,12 @@ TEST(DatasetsFuzz, MutatedTumFoldersAndRawFilesReadOrFailWithOneLineNamingTheFil
     if (c % kBinaryEvery == 0) {
       TempDir runDir("run_" + name);
       const fs::path run = runDir.path() / "run";
-      const BinaryOutcome o = runSlamperfBinary(
+      const Outcome o = runSlamperf(
           fmt::format(
               "run kfusion --backend cpp --quiet --param volume.resolution=32 --param camera=30,30,15.5,11.5 "
               "--dataset {} --out {}",
-              shellQuoted("raw:" + path), shellQuoted(run.string())),
-          runDir, 50);
+              quoted("raw:" + path), quoted(run.string())),
+          runDir, "", 50);
       expectRunFolderWhole(o, run, name);
       ++binaryRuns;
     }
