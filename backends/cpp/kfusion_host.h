@@ -233,7 +233,14 @@ class HostKernels : public Kernels {
   // alone is a chain of dependent loads and branches that leaves the core mostly waiting; in lanes
   // the volume's loads become gathers of many rays. The lanes run raycastRay's step functions on
   // its state, so the results are its bits.
+  // Two vectors of floats: 32 rays measured best with AVX-512, 16 with AVX2 (docs/PERFORMANCE.md).
+#if defined(__AVX512F__)
   static constexpr int kRayLanes = 32;
+#elif defined(__AVX__)
+  static constexpr int kRayLanes = 16;
+#else
+  static constexpr int kRayLanes = 8;
+#endif
 
   // One row's march states, one array per member, padded to whole blocks of kRayLanes.
   struct RayRow {
@@ -341,22 +348,30 @@ class HostKernels : public Kernels {
     }
 
     // The hits, and their surface normals (kInvalidNormal without a hit). The normals are
-    // computed in every lane and kept where there is a hit: GCC does not vectorise the loop
-    // with the call under a condition.
+    // computed in every lane of a block with a hit and kept where there is one: GCC does not
+    // vectorise the loop with the call under a condition.
     for (int x0 = 0; x0 < w; x0 += kRayLanes) {
       float hitX[kRayLanes], hitY[kRayLanes], hitZ[kRayLanes], hitT[kRayLanes];
       float nX[kRayLanes], nY[kRayLanes], nZ[kRayLanes];
-#pragma omp simd
+      int hits = 0;
+#pragma omp simd reduction(+ : hits)
       for (int l = 0; l < kRayLanes; ++l) {
         const int x = x0 + l;
         const float4 h = rayHit(origin, make3(dirX[x], dirY[x], dirZ[x]), phase[x], t[x], fT[x], fTT[x], stepSize[x]);
         hitX[l] = h.x, hitY[l] = h.y, hitZ[l] = h.z, hitT[l] = h.w;
+        hits += h.w > 0;
       }
+      if (hits == 0) {
+        std::fill(nX, nX + kRayLanes, kInvalidNormal);
+        std::fill(nY, nY + kRayLanes, 0.0f);
+        std::fill(nZ, nZ + kRayLanes, 0.0f);
+      } else {
 #pragma omp simd
-      for (int l = 0; l < kRayLanes; ++l) {
-        const float3 normal = surfaceNormal(v, make3(hitX[l], hitY[l], hitZ[l]));
-        const bool found = hitT[l] > 0;
-        nX[l] = found ? normal.x : kInvalidNormal, nY[l] = found ? normal.y : 0, nZ[l] = found ? normal.z : 0;
+        for (int l = 0; l < kRayLanes; ++l) {
+          const float3 normal = surfaceNormal(v, make3(hitX[l], hitY[l], hitZ[l]));
+          const bool found = hitT[l] > 0;
+          nX[l] = found ? normal.x : kInvalidNormal, nY[l] = found ? normal.y : 0, nZ[l] = found ? normal.z : 0;
+        }
       }
       for (int l = 0; l < std::min(kRayLanes, w - x0); ++l)
         hit(x0 + l, make4(hitX[l], hitY[l], hitZ[l], hitT[l]), make3(nX[l], nY[l], nZ[l]));

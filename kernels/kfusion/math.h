@@ -296,14 +296,17 @@ SLAMPERF_HD VoxelRow voxelRow(const VolumeView& v, const Mat4& invTrack, unsigne
 SLAMPERF_HD short2 tsdfUpdated(short2 voxel, float3 pos, ImageView<const float> depth, const Mat4& K, float mu,
                                float maxWeight) {
   const float3 cam = rotate(K, pos);
-  const float u = cam.x / cam.z + 0.5f, v = cam.y / cam.z + 0.5f;
+  // K's last row is (0, 0, 1), so cam.z is pos.z: one reciprocal serves the projection and the
+  // ray's length, and mu's is the loop's (divisions bound the CPU loops: 2 a voxel, not 6).
+  const float invZ = 1.0f / pos.z;
+  const float u = cam.x * invZ + 0.5f, v = cam.y * invZ + 0.5f;
   const float maxU = depth.size.x - 1.0f, maxV = depth.size.y - 1.0f;
   const bool inside = (pos.z >= 0.0001f) & (u >= 0) & (u <= maxU) & (v >= 0) & (v <= maxV);
   // The clamped pixel is always safe to read; its sample only counts when inside.
   const float d = depth(int2{int(clampf(u, 0, maxU)), int(clampf(v, 0, maxV))});
   // Distance along the ray, not along z: scale the z difference by the ray's length per unit z.
-  const float diff = (d - pos.z) * sqrtf(1 + sq(pos.x / pos.z) + sq(pos.y / pos.z));
-  const float sdf = minf(1.0f, diff / mu);
+  const float diff = (d - pos.z) * sqrtf(1 + sq(pos.x * invZ) + sq(pos.y * invZ));
+  const float sdf = minf(1.0f, diff * (1.0f / mu));
   const float tsdf = voxel.x * kShortToTsdf, weight = voxel.y;
   const float fused = clampf((weight * tsdf + sdf) / (weight + 1), -1.0f, 1.0f);
   const bool update = inside & (d != 0) & (diff > -mu);

@@ -455,13 +455,15 @@ INLINE Vec3 voxelRowStep(Vec3 size, Mat4 invTrack) { return rotate3(invTrack, ve
 INLINE void tsdfUpdate(global short* voxel, Vec3 pos, global const float* depth, uint depthWidth,
                        uint depthHeight, Mat4 K, float mu, float maxWeight) {
   const Vec3 cam = rotate3(K, pos);
-  const float u = cam.x / cam.z + 0.5f, v = cam.y / cam.z + 0.5f;
+  // One reciprocal of z (cam.z is pos.z) and mu's, as math.h tsdfUpdated.
+  const float invZ = 1.0f / pos.z;
+  const float u = cam.x * invZ + 0.5f, v = cam.y * invZ + 0.5f;
   const float maxU = (float)depthWidth - 1.0f, maxV = (float)depthHeight - 1.0f;
   const bool inside = (pos.z >= 0.0001f) & (u >= 0) & (u <= maxU) & (v >= 0) & (v <= maxV);
   // The clamped index is always safe to read; its sample only counts when inside.
-  const float d = depth[(uint)(int)clampf(u, 0, maxU) + depthWidth * (uint)(int)clampf(v, 0, maxV)];
-  const float diff = (d - pos.z) * sqrt(1 + sq(pos.x / pos.z) + sq(pos.y / pos.z));
-  const float sdf = minf(1.0f, diff / mu);
+  const float d = depth[(int)clampf(u, 0, maxU) + (int)depthWidth * (int)clampf(v, 0, maxV)];
+  const float diff = (d - pos.z) * sqrt(1 + sq(pos.x * invZ) + sq(pos.y * invZ));
+  const float sdf = minf(1.0f, diff * (1.0f / mu));
   const short oldTsdf = voxel[0], oldWeight = voxel[1];
   const float tsdf = oldTsdf * SHORT_TO_TSDF, weight = oldWeight;
   const float fused = clampf((weight * tsdf + sdf) / (weight + 1), -1.0f, 1.0f);
