@@ -103,13 +103,29 @@ class HostKernels : public Kernels {
              const Mat4& view, float distThreshold, float normalThreshold) override {
     auto o = hostView(out);
     auto iv = hostView(inVertex), in = hostView(inNormal), rv = hostView(refVertex), rn = hostView(refNormal);
+    const int w = int(o.size.x);
     loop_.forEach(o.size.y, [&](int y) {
       // Row pointers: unlike the views' 32-bit index arithmetic, they give GCC affine accesses.
       const float3 *vertex = &iv(0, y), *normal = &in(0, y);
       TrackData* row = &o(0, y);
+      auto point = [&](int x) {
+        return trackPoint(vertex[x], normal[x], rv, rn, Ttrack, view, distThreshold, normalThreshold);
+      };
+      // Blocks of 8 pixels: their TrackData by member (a store per member for the block), then
+      // transposed into 8 rows. GCC would otherwise store each member of each pixel alone.
+      int x0 = 0;
+      for (; x0 + 8 <= w; x0 += 8) {
+        Floats8 members[8];
 #pragma omp simd
-      for (int x = 0; x < int(o.size.x); ++x)
-        row[x] = trackPoint(vertex[x], normal[x], rv, rn, Ttrack, view, distThreshold, normalThreshold);
+        for (int l = 0; l < 8; ++l) {
+          const TrackData t = point(x0 + l);
+          members[0][l] = bitsToFloat(t.result), members[1][l] = t.error;
+          for (int k = 0; k < 6; ++k) members[2 + k][l] = t.J[k];
+        }
+        transpose8(members);
+        std::memcpy(row + x0, members, sizeof members);
+      }
+      for (int x = x0; x < w; ++x) row[x] = point(x);
     });
   }
 
@@ -381,6 +397,24 @@ class HostKernels : public Kernels {
   using Floats8 = float __attribute__((vector_size(32)));
   using Ints8 = int __attribute__((vector_size(32)));
   static constexpr unsigned kChunk = 64;
+
+  // m[i][j] <-> m[j][i]: pairs of lanes, then pairs of pairs, then halves (unpack, shuffle, permute).
+  static void transpose8(Floats8 (&m)[8]) {
+    Floats8 a[8], b[8];
+    for (int i = 0; i < 8; i += 2) {
+      a[i] = __builtin_shuffle(m[i], m[i + 1], Ints8{0, 8, 1, 9, 4, 12, 5, 13});
+      a[i + 1] = __builtin_shuffle(m[i], m[i + 1], Ints8{2, 10, 3, 11, 6, 14, 7, 15});
+    }
+    for (int i = 0; i < 8; i += 4)
+      for (int j = 0; j < 2; ++j) {
+        b[i + 2 * j] = __builtin_shuffle(a[i + j], a[i + j + 2], Ints8{0, 1, 8, 9, 4, 5, 12, 13});
+        b[i + 2 * j + 1] = __builtin_shuffle(a[i + j], a[i + j + 2], Ints8{2, 3, 10, 11, 6, 7, 14, 15});
+      }
+    for (int i = 0; i < 4; ++i) {
+      m[i] = __builtin_shuffle(b[i], b[i + 4], Ints8{0, 1, 2, 3, 8, 9, 10, 11});
+      m[i + 4] = __builtin_shuffle(b[i], b[i + 4], Ints8{4, 5, 6, 7, 12, 13, 14, 15});
+    }
+  }
 
   static std::array<double, kReductionSize> reduceRow(const TrackData* rows, unsigned n) {
     static_assert(sizeof(TrackData) == sizeof(Floats8), "a TrackData is 8 lanes: result, error, J[6]");
