@@ -336,13 +336,13 @@ void expectFailedRun(const Outcome& o, const std::string& runDir, const std::str
 TEST(BadInputImages, HugeImageThroughTheBinaryKeepsTheFramesBeforeIt) {
   TempDir dir("fr1_huge");
   writeTinyTum(dir, kRunSize);
+  auto runInto = [&](const std::string& run) {
+    return runSlamperf(
+        fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs, quoted(tumSpec(dir)), quoted(run)), dir);
+  };
   claimPngSize(dir / "depth/3.png", 40000, 40000);  // the third frame (depth 2 has no rgb)
   const std::string run = dir / "run";
-  const Outcome o =
-      runSlamperf(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
-                                    quoted(tumSpec(dir)), quoted(run)),
-                        dir);
-  expectFailedRun(o, run,
+  expectFailedRun(runInto(run), run,
                   (dir / "depth.txt") + ":7: " + (dir / "depth/3.png") +
                       ": image too large: 40000x40000 (expected 64x48)");
   EXPECT_EQ(frameRows(run), 2u);
@@ -350,11 +350,7 @@ TEST(BadInputImages, HugeImageThroughTheBinaryKeepsTheFramesBeforeIt) {
 
   claimPngSize(dir / "depth/0.png", 1000000, 1000000);
   const std::string second = dir / "run2";
-  const Outcome first =
-      runSlamperf(fmt::format("run kfusion {} --quiet --dataset {} --out {}", kRunArgs,
-                                    quoted(tumSpec(dir)), quoted(second)),
-                        dir);
-  expectFailedRun(first, second,
+  expectFailedRun(runInto(second), second,
                   (dir / "depth.txt") + ":4: " + (dir / "depth/0.png") +
                       ": image too large: 1000000x1000000 (each side at most 8192)");
 }
