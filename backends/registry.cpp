@@ -74,9 +74,10 @@ std::vector<ParamSpec> backendParamSpecs() {
        "deeper than the deepest depth sample + mu) or sweep (every voxel of the volume read, as SLAMBench "
        "visits every voxel; to compare with the copy bandwidth); the same volume either way",
        {"culled", "sweep"}},
-      {"openmp.schedule", ParamType::choice, "static", 0, 0, "OpenMP loop schedule", {"static", "dynamic", "guided"}},
-      // 4 rows a chunk: the image's rows cost unevenly (more surface in one half); static,4 beat
-      // plain static in 4 of 5 back-to-back pairs on fr1_rpy (docs/PERFORMANCE.md).
+      // Dynamic, 4 rows a chunk: the image's rows cost unevenly (more surface in one half), and on
+      // a VM a thread can be slowed for a while; dynamic,4 beat static,4 in 5 of 5 back-to-back
+      // pairs on fr1_rpy, as static,4 had beaten plain static (docs/PERFORMANCE.md).
+      {"openmp.schedule", ParamType::choice, "dynamic", 0, 0, "OpenMP loop schedule", {"static", "dynamic", "guided"}},
       {"openmp.chunk", ParamType::integer, "4", 0, 1 << 20,
        "OpenMP schedule chunk size in rows (0: the schedule's default)"},
       {"openmp.threads", ParamType::integer, "0", 0, 4096, "OpenMP threads (0: OMP_NUM_THREADS or all cores)"},

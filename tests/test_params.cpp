@@ -73,7 +73,7 @@ TEST(ParamSet, KFusionDefaultsParseAndAreSLAMBenchs) {
   EXPECT_FLOAT_EQ(k.nearPlane, 0.4f);
   EXPECT_FLOAT_EQ(k.farPlane, 4.0f);
   EXPECT_FALSE(k.camera.has_value());
-  EXPECT_EQ(params.choice("openmp.schedule"), "static");
+  EXPECT_EQ(params.choice("openmp.schedule"), "dynamic");
 }
 
 TEST(ParamSet, EveryTypeParsesValidValues) {
@@ -120,8 +120,8 @@ TEST(ParamSet, KFusionValidValues) {
   EXPECT_EQ(params.integers("icp.iterations"), (std::vector<int>{2}));
   params.set("icp.normal_threshold", "-1");
   EXPECT_DOUBLE_EQ(params.real("icp.normal_threshold"), -1.0);
-  params.set("openmp.schedule", "dynamic");
-  EXPECT_EQ(params.choice("openmp.schedule"), "dynamic");
+  params.set("openmp.schedule", "guided");
+  EXPECT_EQ(params.choice("openmp.schedule"), "guided");
   EXPECT_FALSE(params.isDefault("openmp.schedule"));
 }
 
