@@ -7,7 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "common/device.h"
-#include "files.h"
+#include "input_file.h"
 
 namespace slamperf {
 namespace {
@@ -108,7 +108,7 @@ ConfigFile parseConfigText(const std::string& text, const std::string& path) {
   return config;
 }
 
-ConfigFile loadConfigFile(const std::string& path) { return parseConfigText(readFile(path, "config file"), path); }
+ConfigFile loadConfigFile(const std::string& path) { return parseConfigText(readInputFile(path), path); }
 
 size_t parseCount(const std::string& text, const std::string& what, size_t min) {
   errno = 0;

@@ -50,23 +50,6 @@ bool writeAll(int fd, const std::string& text) {
 
 }  // namespace
 
-std::string readFile(const std::string& path, const std::string& what) {
-  FileDescriptor fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
-  if (fd.get() < 0) throw Error(fmt::format("{}: cannot open the {}: {}", path, what, systemReason()));
-  struct stat info {};
-  if (::fstat(fd.get(), &info) == 0 && S_ISDIR(info.st_mode))
-    throw Error(fmt::format("{}: is a directory, not a {}", path, what));
-  std::string text;
-  char chunk[1 << 16];
-  while (true) {
-    const ssize_t n = ::read(fd.get(), chunk, sizeof chunk);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) throw Error(fmt::format("{}: cannot read the {}: {}", path, what, systemReason()));
-    if (n == 0) return text;
-    text.append(chunk, size_t(n));
-  }
-}
-
 void writeFileAtomic(const std::string& path, const std::string& text) {
   const std::string temporary = path + ".tmp";
   FileDescriptor fd(::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));

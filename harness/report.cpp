@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "files.h"
+#include "input_file.h"
 
 namespace slamperf {
 namespace fs = std::filesystem;
@@ -262,7 +263,7 @@ RunColumn loadRun(const std::string& dir) {
   std::error_code ec;
   if (!fs::exists(fs::symlink_status(path, ec)))
     throw Error(fmt::format("{}: no summary.json here (is it a run folder?)", dir));
-  const std::string text = readFile(path.string(), "run summary");
+  const std::string text = readInputFile(path.string());
   RunColumn run;
   try {
     run.summary = ojson::parse(text);

@@ -10,6 +10,7 @@
 
 #include "common/device.h"
 #include "files.h"
+#include "input_file.h"
 
 namespace slamperf {
 namespace {
@@ -85,7 +86,7 @@ StampedPose parsePoseLine(std::string_view line, const std::string& where) {
 }  // namespace
 
 Trajectory readTumTrajectory(const std::string& path) {
-  const std::string text = readFile(path, "trajectory");
+  const std::string text = readInputFile(path);
   Trajectory trajectory;
   size_t lineNumber = 1;
   for (size_t start = 0; start < text.size(); ++lineNumber) {

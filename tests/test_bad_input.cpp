@@ -106,10 +106,10 @@ TEST(BadInputConfig, DirectoryOrUnreadableConfigIsAnErrorWithTheReason) {
   fs::create_symlink("loop.yaml", dir / "loop.yaml");
   o = runSlamperf(kTinyRun + " --config " + quoted(dir / "loop.yaml") + " --out " + quoted(dir / "run"), dir);
   expectUserError(o);
-  EXPECT_CONTAINS(o.err, dir / "loop.yaml: cannot open the config file: Too many levels of symbolic links");
+  EXPECT_CONTAINS(o.err, dir / "loop.yaml: cannot open for reading: Too many levels of symbolic links");
   o = runSlamperf(kTinyRun + " --config /proc/self/mem --out " + quoted(dir / "run"), dir);
   expectUserError(o);
-  EXPECT_CONTAINS(o.err, "/proc/self/mem: cannot read the config file: Input/output error");
+  EXPECT_CONTAINS(o.err, "/proc/self/mem: cannot read: Input/output error");
   EXPECT_FALSE(fs::exists(dir / "run"));
 }
 
@@ -346,7 +346,7 @@ TEST(BadInputReport, SummaryThatIsADirectoryOrUnreadableGivesTheReason) {
   fs::create_symlink("summary.json", dir / "b/summary.json");
   o = runSlamperf("report " + quoted(dir / "b"), dir);
   expectUserError(o);
-  EXPECT_CONTAINS(o.err, dir / "b/summary.json: cannot open the run summary: Too many levels of symbolic links");
+  EXPECT_CONTAINS(o.err, dir / "b/summary.json: cannot open for reading: Too many levels of symbolic links");
   o = runSlamperf("report " + quoted(dir / "nothing"), dir);
   expectUserError(o);
   EXPECT_CONTAINS(o.err, dir / "nothing: no summary.json here");
@@ -445,22 +445,14 @@ TEST(BadInputMemory, VolumeBeyondTheMemoryLimitNamesTheParameterBeforeAllocating
 TEST(BadInputMemory, VolumeBeyondADevicesMemoryOrLargestBufferNamesTheParameter) {
   const kfusion::MemoryNeeds needs{4294967296, 2000000};
   EXPECT_NO_THROW(checkFitsDevice("volume.resolution=1024", needs, {80000000000, 80000000000, "test"}, "GPU"));
-  try {
-    checkFitsDevice("volume.resolution=1024", needs, {3000000000, 6000000000, "free (test)"}, "GPU");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(),
-                 "volume.resolution=1024 needs 4.3 GB of device memory for the TSDF volume and 2 MB for images; GPU "
-                 "has 3.0 GB (free (test))");
-  }
-  try {
-    checkFitsDevice("volume.resolution=1024", needs, {16000000000, 2000000000, "max alloc (test)"}, "GPU");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(),
-                 "volume.resolution=1024 needs one buffer of 4.3 GB for the TSDF volume; the largest GPU allocates is "
-                 "2.0 GB (max alloc (test))");
-  }
+  EXPECT_EQ(errorOf([&] { checkFitsDevice("volume.resolution=1024", needs, {3000000000, 6000000000, "free (test)"}, "GPU"); }),
+            "volume.resolution=1024 needs 4.3 GB of device memory for the TSDF volume and 2 MB for images; GPU has "
+            "3.0 GB (free (test))");
+  EXPECT_EQ(errorOf([&] {
+              checkFitsDevice("volume.resolution=1024", needs, {16000000000, 2000000000, "max alloc (test)"}, "GPU");
+            }),
+            "volume.resolution=1024 needs one buffer of 4.3 GB for the TSDF volume; the largest GPU allocates is "
+            "2.0 GB (max alloc (test))");
 }
 
 TEST(BadInputMemory, BytesReadAsPeopleWriteThem) {
