@@ -6,17 +6,11 @@
 #include <string>
 #include <vector>
 
+#include "backend_status.h"
 #include "common/params.h"
 #include "kfusion/kernels.h"
 
 namespace slamperf {
-
-struct BackendStatus {
-  std::string name;
-  bool available;
-  std::string detail;  // the device when available, else the reason it is not
-  bool gpu = false;    // runs on a GPU (known once available)
-};
 
 // Every backend slamperf knows, best first, with its status in this build on this machine.
 std::vector<BackendStatus> listBackends();

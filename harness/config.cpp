@@ -6,7 +6,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "input_file.h"
 
 namespace slamperf {

@@ -12,7 +12,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "input_file.h"
 
 #ifdef SLAMPERF_HAVE_OPENCV

@@ -6,7 +6,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "common/device.h"
+#include "common/error.h"
 
 namespace slamperf {
 namespace {

@@ -7,7 +7,7 @@
 // background job) stays ignored.
 #pragma once
 
-#include "common/device.h"
+#include "common/error.h"
 
 namespace slamperf {
 

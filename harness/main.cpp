@@ -5,7 +5,7 @@
 #include <new>
 
 #include "cli.h"
-#include "common/device.h"
+#include "common/error.h"
 #include "interrupt.h"
 
 int main(int argc, char** argv) {

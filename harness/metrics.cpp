@@ -7,7 +7,7 @@
 #include <Eigen/SVD>
 #include <fmt/format.h>
 
-#include "common/device.h"
+#include "common/error.h"
 
 namespace slamperf {
 namespace {

@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "files.h"
 #include "input_file.h"
 

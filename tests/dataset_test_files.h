@@ -17,7 +17,7 @@
 #include <utility>
 #include <vector>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "datasets/dataset.h"
 #include "image_io.h"
 #include "run_support.h"

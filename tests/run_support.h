@@ -16,7 +16,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "image_io.h"
 
 namespace slamperf::test {

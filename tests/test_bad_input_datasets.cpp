@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "dataset_test_files.h"
 #include "datasets/dataset.h"
 #include "image_io.h"

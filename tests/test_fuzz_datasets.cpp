@@ -22,7 +22,7 @@
 #include <typeinfo>
 #include <vector>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "dataset_test_files.h"
 #include "datasets/dataset.h"
 

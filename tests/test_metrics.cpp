@@ -15,7 +15,7 @@
 #include <Eigen/Geometry>
 #include <fmt/format.h>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "metrics.h"
 #include "trajectory.h"
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "common/params.h"
 #include "kfusion/params.h"
 #include "registry.h"

@@ -2,18 +2,9 @@
 #include "cpp/kfusion.h"
 
 #include "cpp/kfusion_host.h"
+#include "cpp/serial_loop.h"
 
 namespace slamperf::kfusion {
-namespace {
-
-struct SerialLoop {
-  template <class F>
-  void forEach(int n, F&& f) const {
-    for (int i = 0; i < n; ++i) f(i);
-  }
-};
-
-}  // namespace
 
 std::unique_ptr<Kernels> makeCppKernels() {
   return std::make_unique<HostKernels<SerialLoop>>(

@@ -7,7 +7,7 @@
 
 #include "common/params.h"
 #include "kfusion/kernels.h"
-#include "registry.h"
+#include "backend_status.h"
 
 namespace slamperf::cuda {
 

@@ -8,7 +8,7 @@
 
 #include "common/params.h"
 #include "kfusion/kernels.h"
-#include "registry.h"
+#include "backend_status.h"
 
 namespace slamperf::opencl {
 

@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include "common/device.h"
+#include "common/error.h"
 
 namespace slamperf {
 

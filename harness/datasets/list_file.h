@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "input_file.h"
 
 namespace slamperf {

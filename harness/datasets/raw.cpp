@@ -9,7 +9,7 @@
 #include <fstream>
 #include <ostream>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "datasets/dataset.h"
 #include "image_io.h"
 #include "input_file.h"

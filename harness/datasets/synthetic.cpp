@@ -14,7 +14,7 @@
 #include <string_view>
 #include <vector>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "datasets/dataset.h"
 
 namespace slamperf {

@@ -12,7 +12,7 @@
 #include <map>
 #include <string_view>
 
-#include "common/device.h"
+#include "common/error.h"
 #include "datasets/dataset.h"
 #include "datasets/list_file.h"
 #include "image_io.h"

@@ -7,10 +7,10 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "common/error.h"
 #include "common/types.h"
 
 namespace slamperf {
@@ -76,6 +76,14 @@ class Device {
   virtual std::optional<DeviceMemory> memory() const { return std::nullopt; }
 };
 
+// One kernel set's kernels on one backend: what every set's interface (kfusion::Kernels, ...)
+// derives from, so that the backend registry can hold any set's factories.
+class SetKernels {
+ public:
+  virtual ~SetKernels() = default;
+  virtual Device& device() = 0;
+};
+
 // A 2D image of T in backend memory.
 template <class T>
 class DeviceImage {
@@ -98,12 +106,6 @@ class DeviceImage {
  private:
   std::unique_ptr<Buffer> buffer_;
   uint2 size_{0, 0};
-};
-
-// A bad input or an unavailable resource, with a message meant for the user.
-class Error : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
 };
 
 }  // namespace slamperf

@@ -134,10 +134,10 @@ class FrameTracker {
 
 // The kernels. Images live in the backend's memory; only reduce() and the host-side solve
 // cross to the host.
-class Kernels {
+class Kernels : public SetKernels {
  public:
   virtual ~Kernels() = default;
-  virtual Device& device() = 0;
+  Device& device() override = 0;
 
   // Copies one raw depth frame (mm) from the host into the backend.
   virtual void acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) = 0;
