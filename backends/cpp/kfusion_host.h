@@ -301,27 +301,34 @@ class HostKernels : public Kernels {
         tNear[x] = r.tNear, tFar[x] = r.tFar, t[x] = r.t, lastStep[x] = r.lastStep;
         fT[x] = r.fT, fTT[x] = r.fTT, stepSize[x] = r.stepSize, phase[x] = r.phase;
       }
+      // Every lane steps from its own state and only the lanes in the phase keep the result: under
+      // a branch, GCC loads the state with AVX-512 merge-masking, and the skipped lanes then compute
+      // on a register's leftovers (integer bits among them: denormal operands).
       for (int marching = 1; marching;) {
         marching = 0;
 #pragma omp simd reduction(+ : marching)
         for (int x = x0; x < x0 + kRayLanes; ++x) {
-          if (phase[x] == RayMarch::kCoarse) {
-            float tx = t[x], lastStepx = lastStep[x];
-            phase[x] =
-                coarseStep(v, make3(oX[x], oY[x], oZ[x]), make3(dX[x], dY[x], dZ[x]), tFar[x], tx, lastStepx, p);
-            t[x] = tx, lastStep[x] = lastStepx;
-            marching += phase[x] == RayMarch::kCoarse;
-          }
+          float tx = t[x], lastStepx = lastStep[x];
+          const int next =
+              coarseStep(v, make3(oX[x], oY[x], oZ[x]), make3(dX[x], dY[x], dZ[x]), tFar[x], tx, lastStepx, p);
+          const bool stepped = phase[x] == RayMarch::kCoarse;
+          phase[x] = stepped ? next : phase[x];
+          t[x] = stepped ? tx : t[x];
+          lastStep[x] = stepped ? lastStepx : lastStep[x];
+          marching += stepped & (next == RayMarch::kCoarse);
         }
       }
 #pragma omp simd
       for (int x = x0; x < x0 + kRayLanes; ++x) {
-        if (phase[x] == RayMarch::kBackUp) {
-          float tx = t[x], fTx = fT[x], fTTx, stepSizex;
-          backUp(v, make3(oX[x], oY[x], oZ[x]), make3(dX[x], dY[x], dZ[x]), tNear[x], lastStep[x], tx, fTx, fTTx,
-                 stepSizex, p);
-          t[x] = tx, fT[x] = fTx, fTT[x] = fTTx, stepSize[x] = stepSizex, phase[x] = RayMarch::kFine;
-        }
+        float tx = t[x], fTx = fT[x], fTTx, stepSizex;
+        backUp(v, make3(oX[x], oY[x], oZ[x]), make3(dX[x], dY[x], dZ[x]), tNear[x], lastStep[x], tx, fTx, fTTx,
+               stepSizex, p);
+        const bool backedUp = phase[x] == RayMarch::kBackUp;
+        t[x] = backedUp ? tx : t[x];
+        fT[x] = backedUp ? fTx : fT[x];
+        fTT[x] = backedUp ? fTTx : fTT[x];
+        stepSize[x] = backedUp ? stepSizex : stepSize[x];
+        phase[x] = backedUp ? int(RayMarch::kFine) : phase[x];
       }
     }
 
