@@ -189,7 +189,9 @@ TEST_P(KFusionCpuLoops, RaycastAndRenderVolumeAreRaycastPixel) {
     EXPECT_TRUE(sameAsScalar(scalarNormal, normal)) << "normals";
     EXPECT_TRUE(sameAsScalar(scalarRender, render)) << "renderVolume";
     const auto hits = std::count_if(scalarHit.begin(), scalarHit.end(), [](float4 h) { return h.w > 0; });
-    EXPECT_GT(hits, long(scalarHit.size() / 5)) << "most rays should hit a surface";
+    // Enough hits that the comparison covers the march's every phase (a random volume's
+    // surfaces cover from about 15% of the image up).
+    EXPECT_GT(hits, long(scalarHit.size() / 10)) << "many rays should hit a surface";
   };
   {
     SCOPED_TRACE("synthetic frame");

@@ -334,8 +334,9 @@ class HostKernels : public Kernels {
 
     // The fine march takes from one to a dozen steps, so a block in lockstep would leave most
     // lanes waiting: instead a lane whose ray ends takes the row's next ray in kFine.
-    // Zeroed: a lane that finds no ray still goes through the vector arithmetic (masked out), and
-    // must not hold stack garbage there (a denormal costs a microcode assist on Intel CPUs).
+    // Zeroed, and every lane steps (only kFine lanes keep the result), as in the lockstep march:
+    // a lane without a ray holds zeros, never stack garbage or a masked load's leftovers (a
+    // denormal operand costs a microcode assist on Intel CPUs).
     float laneOX[kRayLanes] = {}, laneOY[kRayLanes] = {}, laneOZ[kRayLanes] = {}, laneDX[kRayLanes] = {},
           laneDY[kRayLanes] = {}, laneDZ[kRayLanes] = {}, laneTFar[kRayLanes] = {}, laneT[kRayLanes] = {},
           laneFT[kRayLanes] = {}, laneFTT[kRayLanes] = {}, laneStepSize[kRayLanes] = {};
@@ -357,9 +358,15 @@ class HostKernels : public Kernels {
     while (occupied > 0) {
 #pragma omp simd
       for (int l = 0; l < kRayLanes; ++l) {
-        if (lanePhase[l] == RayMarch::kFine)
-          lanePhase[l] = fineStep(v, make3(laneOX[l], laneOY[l], laneOZ[l]), make3(laneDX[l], laneDY[l], laneDZ[l]),
-                                  laneTFar[l], laneT[l], laneFT[l], laneFTT[l], laneStepSize[l], p);
+        float tl = laneT[l], fTl = laneFT[l], fTTl = laneFTT[l], stepSizel = laneStepSize[l];
+        const int after = fineStep(v, make3(laneOX[l], laneOY[l], laneOZ[l]), make3(laneDX[l], laneDY[l], laneDZ[l]),
+                                   laneTFar[l], tl, fTl, fTTl, stepSizel, p);
+        const bool stepped = lanePhase[l] == RayMarch::kFine;
+        lanePhase[l] = stepped ? after : lanePhase[l];
+        laneT[l] = stepped ? tl : laneT[l];
+        laneFT[l] = stepped ? fTl : laneFT[l];
+        laneFTT[l] = stepped ? fTTl : laneFTT[l];
+        laneStepSize[l] = stepped ? stepSizel : laneStepSize[l];
       }
       for (int l = 0; l < kRayLanes; ++l) {
         if (laneRay[l] < 0 || lanePhase[l] == RayMarch::kFine) continue;
