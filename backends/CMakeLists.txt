@@ -1,4 +1,5 @@
-# How kernels run: one library per backend, and the registry that picks one at run time.
+# How kernels run: one library per backend, and the registry that picks one at run time (with
+# each backend's registration, backends/<backend>/backend.cpp, built into every configuration).
 add_library(slamperf_backend_cpp STATIC cpp/host_device.cpp cpp/kfusion.cpp)
 target_include_directories(slamperf_backend_cpp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slamperf_backend_cpp PUBLIC slamperf_kernels)
@@ -24,7 +25,8 @@ if(SLAMPERF_HAVE_CUDA AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/cuda.cmake)
   list(APPEND SLAMPERF_BACKEND_DEFS SLAMPERF_HAVE_CUDA=1)
 endif()
 
-add_library(slamperf_backends STATIC registry.cpp)
+add_library(slamperf_backends STATIC registry.cpp cpp/backend.cpp openmp/backend.cpp opencl/backend.cpp
+            cuda/backend.cpp)
 target_include_directories(slamperf_backends PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slamperf_backends PUBLIC ${SLAMPERF_BACKEND_LIBS})
 target_compile_definitions(slamperf_backends PRIVATE ${SLAMPERF_BACKEND_DEFS})

@@ -160,7 +160,7 @@ const Sequence& sequence(const std::string& name) {
 
 ParamSet settings(const Sequence& s, int ratio) {
   std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& spec : backendParamSpecs()) specs.push_back(spec);
+  for (const ParamSpec& spec : backendParamSpecs("kfusion")) specs.push_back(spec);
   ParamSet p(specs);
   p.set("compute_size_ratio", std::to_string(ratio));
   p.set("integration_rate", "1");

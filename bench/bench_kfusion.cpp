@@ -43,7 +43,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 ParamSet defaultParams() {
   std::vector<ParamSpec> specs = paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
+  for (const ParamSpec& s : backendParamSpecs("kfusion")) specs.push_back(s);
   return ParamSet(specs);
 }
 
@@ -58,7 +58,7 @@ std::vector<std::string> availableBackends() {
 Kernels& kernelsFor(const std::string& backend) {
   static std::map<std::string, std::unique_ptr<Kernels>> cache;
   auto& k = cache[backend];
-  if (!k) k = makeKFusionKernels(backend, defaultParams());
+  if (!k) k = makeKernels<kfusion::Kernels>("kfusion", backend, defaultParams());
   return *k;
 }
 

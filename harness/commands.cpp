@@ -9,8 +9,7 @@
 #include <fmt/format.h>
 
 #include "datasets/dataset.h"
-#include "kfusion/kernels.h"
-#include "kfusion/params.h"
+#include "kernel_set.h"
 #include "metrics.h"
 #include "registry.h"
 #include "run.h"
@@ -50,19 +49,20 @@ namespace {
 
 void listSets(std::ostream& out) {
   out << "kernel sets (stage: kernels):\n";
-  out << "  kfusion  KinectFusion dense depth fusion (as SLAMBench's KFusion)\n";
-  for (int stage = 0; stage < kfusion::kStageCount; ++stage) {
-    std::vector<std::string> kernels;
-    for (const auto& k : kfusion::kKernels)
-      if (k.stage == stage) kernels.push_back(k.name);
-    out << fmt::format("    {:<14} {}\n", std::string(kfusion::kStages[stage]) + ":",
-                       fmt::join(kernels, ", "));
+  for (const KernelSetDescriptor& set : kernelSets()) {
+    out << fmt::format("  {:<8} {} (reads {} datasets)\n", set.name, set.description, set.datasetKind);
+    const KernelSetLayout& layout = set.layout;
+    for (size_t stage = 0; stage < layout.stages.size(); ++stage) {
+      std::vector<std::string> kernels;
+      for (size_t k = 0; k < layout.kernels.size(); ++k)
+        if (layout.kernelStage[k] == int(stage)) kernels.push_back(layout.kernels[k]);
+      out << fmt::format("    {:<14} {}\n", layout.stages[stage] + ":", fmt::join(kernels, ", "));
+    }
   }
 }
 
 void listBackendStatus(std::ostream& out) {
-  out << fmt::format("backends (the default here: {}; a GPU backend when there is one, else openmp):\n",
-                     bestBackend());
+  out << "backends (a set's default: a GPU backend when there is one, else openmp):\n";
   for (const auto& b : listBackends())
     out << fmt::format("  {:<8}  {:<11}  {}\n", b.name, b.available ? "available" : "unavailable", b.detail);
   const std::vector<std::string> devices = deviceDescriptions();
@@ -70,14 +70,32 @@ void listBackendStatus(std::ostream& out) {
   for (const auto& line : devices) out << "  " << line << "\n";
 }
 
+// Sets by backends: "yes" where the pair runs here, else why not; each set's default backend.
+void listMatrix(std::ostream& out) {
+  const std::vector<BackendStatus> backends = listBackends();
+  out << fmt::format("{:<10}", "set");
+  for (const auto& b : backends) out << fmt::format(" {:<16}", b.name);
+  out << " default\n";
+  for (const KernelSetDescriptor& set : kernelSets()) {
+    out << fmt::format("{:<10}", set.name);
+    for (const auto& b : backends) {
+      std::string cell = "yes";
+      if (!backendRegistry().find(set.name, b.name))
+        cell = "not implemented";
+      else if (!b.available)
+        cell = b.detail.rfind("not compiled in", 0) == 0 ? "not compiled in" : "no device";
+      out << fmt::format(" {:<16}", cell);
+    }
+    out << " " << bestBackend(set.name) << '\n';
+  }
+}
+
 void listDatasets(std::ostream& out) {
   out << "datasets:\n";
-  out << fmt::format(
-      "  synthetic:<scene>[,frames=N,noise=none|kinect|tof,seed=S,width=W,height=H]\n"
-      "            built in, exact ground truth; scenes: {}\n",
-      fmt::join(syntheticSceneNames(), ", "));
-  out << "  tum:<dir>  TUM RGB-D layout (rgb.txt, depth.txt, groundtruth.txt), also ICL-NUIM's TUM release\n";
-  out << "  raw:<file> SLAMBench .raw (no intrinsics: set camera=fx,fy,cx,cy)\n";
+  for (const DatasetKind& kind : datasetKinds()) {
+    out << fmt::format("  {} ({}):\n", kind.name, kind.description);
+    for (const std::string& spec : kind.specs) out << "    " << spec << '\n';
+  }
   const std::string folder = dataFolder();
   if (folder.empty()) {
     out << "  sequences: none found (set SLAMPERF_DATA to a data folder)\n";
@@ -104,11 +122,15 @@ void listEverything(std::ostream& out) {
   out << '\n';
   listBackendStatus(out);
   out << '\n';
+  listMatrix(out);
+  out << '\n';
   listDatasets(out);
-  out << '\n';
-  listParams(out, "kfusion parameters (name, default, description / type):", kfusion::paramSpecs());
-  out << '\n';
-  listParams(out, "backend parameters:", backendParamSpecs());
+  for (const KernelSetDescriptor& set : kernelSets()) {
+    out << '\n';
+    listParams(out, set.name + " parameters (name, default, description / type):", set.params());
+    out << '\n';
+    listParams(out, set.name + " backend parameters:", backendParamSpecs(set.name));
+  }
 }
 
 namespace {

@@ -4,23 +4,23 @@
 
 namespace slamperf {
 
-void checkFitsHost(const std::string& setting, const kfusion::MemoryNeeds& needs, const HostMemory& host) {
-  if (needs.volumeBytes + needs.imageBytes <= host.availableBytes) return;
-  throw Error(fmt::format("{} needs {} of host memory for the TSDF volume and {} for images; {} are available ({})",
-                          setting, formatBytes(needs.volumeBytes), formatBytes(needs.imageBytes),
+void checkFitsHost(const std::string& setting, const MemoryUse& use, const HostMemory& host) {
+  if (use.largestBytes + use.restBytes <= host.availableBytes) return;
+  throw Error(fmt::format("{} needs {} of host memory for the {} and {} for {}; {} are available ({})", setting,
+                          formatBytes(use.largestBytes), use.largest, formatBytes(use.restBytes), use.rest,
                           formatBytes(host.availableBytes), host.limitedBy));
 }
 
-void checkFitsDevice(const std::string& setting, const kfusion::MemoryNeeds& needs, const DeviceMemory& device,
+void checkFitsDevice(const std::string& setting, const MemoryUse& use, const DeviceMemory& device,
                      const std::string& deviceName) {
-  if (needs.volumeBytes > device.largestBuffer)
-    throw Error(fmt::format("{} needs one buffer of {} for the TSDF volume; the largest {} allocates is {} ({})",
-                            setting, formatBytes(needs.volumeBytes), deviceName, formatBytes(device.largestBuffer),
-                            device.source));
-  if (needs.volumeBytes + needs.imageBytes > device.availableBytes)
-    throw Error(fmt::format("{} needs {} of device memory for the TSDF volume and {} for images; {} has {} ({})",
-                            setting, formatBytes(needs.volumeBytes), formatBytes(needs.imageBytes), deviceName,
-                            formatBytes(device.availableBytes), device.source));
+  if (use.largestBytes > device.largestBuffer)
+    throw Error(fmt::format("{} needs one buffer of {} for the {}; the largest {} allocates is {} ({})", setting,
+                            formatBytes(use.largestBytes), use.largest, deviceName,
+                            formatBytes(device.largestBuffer), device.source));
+  if (use.largestBytes + use.restBytes > device.availableBytes)
+    throw Error(fmt::format("{} needs {} of device memory for the {} and {} for {}; {} has {} ({})", setting,
+                            formatBytes(use.largestBytes), use.largest, formatBytes(use.restBytes), use.rest,
+                            deviceName, formatBytes(device.availableBytes), device.source));
 }
 
 }  // namespace slamperf

@@ -4,22 +4,8 @@
 
 #include "common/error.h"
 #include "files.h"
-#include "kfusion/kernels.h"
 
 namespace slamperf {
-
-KernelSetLayout kfusionLayout() {
-  KernelSetLayout layout;
-  layout.set = "kfusion";
-  for (const auto& k : kfusion::kKernels) {
-    layout.kernels.push_back(k.name);
-    layout.kernelStage.push_back(k.stage);
-  }
-  for (const char* s : kfusion::kStages) layout.stages.push_back(s);
-  layout.inComputation.assign(layout.stages.size(), true);
-  layout.inComputation[kfusion::kRendering] = false;
-  return layout;
-}
 
 std::vector<double> stageMs(const KernelSetLayout& layout, const FrameRecord& record) {
   std::vector<double> ms(layout.stages.size(), 0.0);
@@ -59,7 +45,8 @@ std::string FramesCsv::header(const KernelSetLayout& layout) {
   for (const auto& k : layout.kernels) h += "," + k + "_calls";
   for (const auto& s : layout.stages) h += "," + s + "_ms";
   h += ",computation_ms,read_ms,host_wall_ms,tx,ty,tz,qx,qy,qz,qw";
-  h += ",tracked,integrated,rendered,icp_iterations,residual_m,inlier_fraction";
+  h += ",tracked";
+  for (const ColumnSpec& c : layout.columns) h += "," + c.name;
   return h;
 }
 
@@ -74,8 +61,14 @@ std::string FramesCsv::row(const KernelSetLayout& layout, const FrameRecord& r) 
   if (q.w() < 0) q.coeffs() = -q.coeffs();  // one of the two equal quaternions, as TUM files do
   line += fmt::format(",{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", t.x(), t.y(), t.z(), q.x(), q.y(),
                       q.z(), q.w());
-  line += fmt::format(",{:d},{:d},{:d},{},{:.6g},{:.6g}", int(r.tracked), int(r.integrated), int(r.rendered),
-                      r.icpIterations, r.residualM, r.inlierFraction);
+  line += fmt::format(",{:d}", int(r.tracked));
+  for (size_t c = 0; c < layout.columns.size(); ++c) {
+    const double value = c < r.columns.size() ? r.columns[c] : 0.0;
+    if (layout.columns[c].kind == ColumnSpec::real)
+      line += fmt::format(",{:.6g}", value);
+    else
+      line += fmt::format(",{}", static_cast<long long>(value));
+  }
   return line;
 }
 

@@ -1,6 +1,6 @@
 // What the profiler records per frame, the frames.csv it appends to, and the timing statistics
-// computed from the records. Kernel sets describe themselves with a KernelSetLayout, so none of
-// this code knows a set's kernels by name.
+// computed from the records. Kernel sets describe themselves with a KernelSetLayout (part of
+// their descriptor, kernel_set.h), so none of this code knows a set's kernels by name.
 #pragma once
 
 #include <cstddef>
@@ -14,15 +14,40 @@
 
 namespace slamperf {
 
+// A set's own per-frame value, a column of frames.csv after the common ones. Flags are also
+// counted in summary.json's "frames" (kfusion's integrated and rendered frames).
+struct ColumnSpec {
+  enum Kind { flag, count, real };
+  std::string name;  // with its unit, as frames.csv's header shows it: "residual_m"
+  Kind kind;
+};
+
 struct KernelSetLayout {
   std::string set;
   std::vector<std::string> kernels;
   std::vector<int> kernelStage;  // per kernel, an index into stages
   std::vector<std::string> stages;
   std::vector<bool> inComputation;  // per stage: counts towards computation time (rendering does not)
+  std::vector<ColumnSpec> columns;
 };
 
-KernelSetLayout kfusionLayout();
+// A layout from a set's kernel and stage tables (name and stage per kernel, stage names); every
+// stage counts towards the computation but `notComputed`.
+template <class Kernels, class Stages>
+KernelSetLayout makeLayout(const std::string& set, const Kernels& kernels, const Stages& stages,
+                           std::vector<int> notComputed, std::vector<ColumnSpec> columns) {
+  KernelSetLayout layout;
+  layout.set = set;
+  for (const auto& k : kernels) {
+    layout.kernels.push_back(k.name);
+    layout.kernelStage.push_back(int(k.stage));
+  }
+  for (const char* s : stages) layout.stages.push_back(s);
+  layout.inComputation.assign(layout.stages.size(), true);
+  for (int s : notComputed) layout.inComputation[size_t(s)] = false;
+  layout.columns = std::move(columns);
+  return layout;
+}
 
 struct FrameRecord {
   size_t frame = 0;
@@ -32,10 +57,10 @@ struct FrameRecord {
   std::vector<int> kernelCalls;
   double readMs = 0;      // reading (or rendering, for synthetic data) the input frame
   double hostWallMs = 0;  // processing the frame, including the wait for the device to finish
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // camera to volume
-  bool tracked = false, integrated = false, rendered = false;
-  int icpIterations = 0;
-  double residualM = 0, inlierFraction = 0;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // the sensor to the world (kfusion: the volume)
+  bool tracked = false;
+  bool trackingAttempted = false;  // not in frames.csv: it decides whether tracking failed overall
+  std::vector<double> columns;     // the layout's columns
 };
 
 // Per stage: the summed time of its kernels in this frame, and whether any of them ran.

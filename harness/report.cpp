@@ -121,16 +121,33 @@ ojson datasetJson(const RunReport& r) {
   return j;
 }
 
-ojson framesJson(const RunReport& r) {
-  size_t warmup = 0, tracked = 0, integrated = 0, rendered = 0;
-  for (const auto& f : r.frames) {
-    warmup += f.warmup;
-    tracked += f.tracked;
-    integrated += f.integrated;
-    rendered += f.rendered;
+// How many frames have each of the set's flag columns set, in the layout's order.
+std::vector<std::pair<std::string, size_t>> flagCounts(const RunReport& r) {
+  std::vector<std::pair<std::string, size_t>> counts;
+  for (size_t c = 0; c < r.layout.columns.size(); ++c) {
+    if (r.layout.columns[c].kind != ColumnSpec::flag) continue;
+    size_t n = 0;
+    for (const auto& f : r.frames) n += c < f.columns.size() && f.columns[c] != 0;
+    counts.emplace_back(r.layout.columns[c].name, n);
   }
-  return {{"processed", r.frames.size()}, {"warmup", warmup},         {"measured", r.frames.size() - warmup},
-          {"tracked", tracked},           {"integrated", integrated}, {"rendered", rendered}};
+  return counts;
+}
+
+size_t trackedFrames(const RunReport& r) {
+  size_t tracked = 0;
+  for (const auto& f : r.frames) tracked += f.tracked;
+  return tracked;
+}
+
+ojson framesJson(const RunReport& r) {
+  size_t warmup = 0;
+  for (const auto& f : r.frames) warmup += f.warmup;
+  ojson j = {{"processed", r.frames.size()},
+             {"warmup", warmup},
+             {"measured", r.frames.size() - warmup},
+             {"tracked", trackedFrames(r)}};
+  for (const auto& [name, count] : flagCounts(r)) j[name] = count;
+  return j;
 }
 
 }  // namespace
@@ -240,12 +257,9 @@ void printRunTable(std::ostream& out, const RunReport& r) {
   else
     out << fmt::format("no frames measured: all {} processed frames were warm-up (--warmup {})\n",
                        r.frames.size(), r.warmupFrames);
-  size_t tracked = 0, integrated = 0;
-  for (const auto& f : r.frames) {
-    tracked += f.tracked;
-    integrated += f.integrated;
-  }
-  out << fmt::format("tracked {} of {} frames, integrated {}\n", tracked, r.frames.size(), integrated);
+  std::string flags;
+  for (const auto& [name, count] : flagCounts(r)) flags += fmt::format(", {} {}", name, count);
+  out << fmt::format("tracked {} of {} frames{}\n", trackedFrames(r), r.frames.size(), flags);
   printAccuracy(out, r.accuracy);
 }
 

@@ -12,12 +12,9 @@
 #include <fmt/format.h>
 
 #include "config.h"
-#include "datasets/dataset.h"
-#include "host_memory.h"
-#include "memory_fit.h"
 #include "image_io.h"
 #include "interrupt.h"
-#include "kfusion/pipeline.h"
+#include "kernel_set.h"
 #include "machine.h"
 #include "profile.h"
 #include "registry.h"
@@ -51,28 +48,17 @@ std::optional<size_t> lastCount(const std::optional<size_t>& given, const std::v
   return std::nullopt;
 }
 
-void checkBackend(const std::string& name) {
-  std::vector<std::string> names;
-  for (const auto& b : listBackends()) {
-    if (b.name != name) {
-      names.push_back(b.name);
-      continue;
-    }
-    if (!b.available) throw Error(fmt::format("backend '{}' is unavailable: {}", name, b.detail));
-    return;
-  }
-  throw Error(fmt::format("unknown backend '{}' (known: {})", name, fmt::join(names, ", ")));
-}
-
 }  // namespace
 
-std::vector<std::string> knownSets() { return {"kfusion"}; }
+std::vector<std::string> knownSets() {
+  std::vector<std::string> names;
+  for (const KernelSetDescriptor& set : kernelSets()) names.push_back(set.name);
+  return names;
+}
 
 ParamSet setParams(const std::string& set) {
-  if (set != "kfusion")
-    throw Error(fmt::format("unknown kernel set '{}' (known: {})", set, fmt::join(knownSets(), ", ")));
-  std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (auto& spec : backendParamSpecs()) specs.push_back(std::move(spec));
+  std::vector<ParamSpec> specs = kernelSet(set).params();
+  for (auto& spec : backendParamSpecs(set)) specs.push_back(std::move(spec));
   return ParamSet(std::move(specs));
 }
 
@@ -89,8 +75,8 @@ ResolvedRun resolveRun(const RunOptions& options) {
   for (const auto& c : configs) applyParams(params, c.params);
   for (const auto& p : options.params) applyParams(params, {parseParamArgument(p)});
   const std::string backend = lastSetting(options.backend, configs, &ConfigFile::backend, std::string());
-  const std::string chosenBackend = backend.empty() ? bestBackend() : backend;
-  checkBackend(chosenBackend);
+  const std::string chosenBackend = backend.empty() ? bestBackend(set) : backend;
+  if (std::string why; !canRun(set, chosenBackend, &why)) throw Error(why);
   const std::string dataset =
       lastSetting(options.dataset, configs, &ConfigFile::dataset, std::string("synthetic:room"));
   const std::optional<size_t> frames = lastCount(options.frames, configs, &ConfigFile::frames);
@@ -106,12 +92,6 @@ std::string defaultOutDir(const std::string& set, const std::string& backend) {
   std::string dir = base;
   for (int n = 2; fs::exists(dir); ++n) dir = fmt::format("{}-{}", base, n);  // two runs in one second
   return dir;
-}
-
-bool runsOnGpu(const std::string& backend) {
-  for (const auto& b : listBackends())
-    if (b.name == backend) return b.gpu;
-  return false;
 }
 
 // ---- progress ---------------------------------------------------------------------------------------
@@ -172,7 +152,7 @@ class RunSession {
     report_.params = run_.params;
     report_.timing = options.sync ? TimingMode::sync : TimingMode::events;
     report_.warmupFrames = run_.warmup;
-    report_.layout = kfusionLayout();
+    report_.layout = kernelSet(run_.set).layout;
   }
 
   // Runs to the end, the first error or an interrupt; either way the folder is complete afterwards,
@@ -215,62 +195,26 @@ class RunSession {
   }
 
   void setUp() {
-    dataset_ = openRgbdDataset(run_.dataset);
-    report_.datasetDescription = dataset_->description();
-    report_.datasetFrames = dataset_->frameCount();
-    inputSize_ = dataset_->depthSize();
-    report_.inputSize = inputSize_;
-    const kfusion::Params params = kfusion::fromParams(run_.params);
-    const std::optional<Intrinsics> camera = params.camera ? params.camera : dataset_->intrinsics();
-    if (!camera)
-      throw Error(
-          fmt::format("dataset '{}' has no camera intrinsics: set camera=fx,fy,cx,cy (with --param or in a "
-                      "config's params)",
-                      run_.dataset));
-    report_.camera = camera;
-    report_.cameraSource = params.camera ? "parameter camera" : dataset_->intrinsicsSource();
-    if (!options_.quiet)
-      console_ << fmt::format("camera: fx {} fy {} cx {} cy {} ({})\n", camera->fx, camera->fy, camera->cx,
-                              camera->cy, report_.cameraSource)
-               << std::flush;
-    if (!runsOnGpu(run_.backend)) checkHostMemory(params);
-    kernels_ = makeKFusionKernels(run_.backend, run_.params);
-    report_.device = kernels_->device().info();
-    if (const std::optional<DeviceMemory> device = kernels_->device().memory())
-      checkFitsDevice(volumeSetting(), kfusion::memoryNeeds(params, inputSize_), *device, report_.device->name);
-    timer_ = kernels_->device().makeTimer(kfusion::kKernelCount, report_.timing);
-    pipeline_ = std::make_unique<kfusion::Pipeline>(*kernels_, params, inputSize_, *camera, *timer_);
-  }
-
-  // A CPU backend's buffers are host memory (OpenCL on a CPU device too); a device that reports its
-  // memory is checked against it as well, once it is open.
-  void checkHostMemory(const kfusion::Params& params) const {
-    if (const std::optional<HostMemory> host = availableHostMemory())
-      checkFitsHost(volumeSetting(), kfusion::memoryNeeds(params, inputSize_), *host);
-  }
-
-  std::string volumeSetting() const {
-    const std::vector<int> resolution = run_.params.integers("volume.resolution");
-    const bool cube = resolution[0] == resolution[1] && resolution[1] == resolution[2];
-    return "volume.resolution=" + (cube ? std::to_string(resolution[0]) : run_.params.text("volume.resolution"));
+    setRun_ = kernelSet(run_.set).start(SetRunContext{run_.params, run_.backend, run_.dataset, report_.timing,
+                                                      report_, options_.quiet ? nullptr : &console_});
   }
 
   std::optional<size_t> expectedFrames() const {
-    const std::optional<size_t> available = dataset_->frameCount();
+    const std::optional<size_t> available = report_.datasetFrames;
     if (run_.frames && available) return std::min(*run_.frames, *available);
     return run_.frames ? run_.frames : available;
   }
 
   void processFrames() {
     const std::optional<size_t> total = expectedFrames();
-    RgbdFrame frame;
     double wallTotal = 0;
     while (!run_.frames || report_.frames.size() < *run_.frames) {
       stopIfInterrupted();
       const Clock::time_point readStart = Clock::now();
-      if (!dataset_->next(frame)) break;
+      const std::optional<InputFrame> frame = setRun_->read();
+      if (!frame) break;
       const double readMs = msSince(readStart);
-      FrameRecord& record = processFrame(frame);
+      FrameRecord& record = processFrame(*frame);
       record.readMs = readMs;
       csv_->append(record);
       wallTotal += record.hostWallMs;
@@ -280,50 +224,37 @@ class RunSession {
     progress_.clear();
   }
 
-  FrameRecord& processFrame(const RgbdFrame& frame) {
-    const size_t expected = size_t(inputSize_.x) * inputSize_.y;
-    if (frame.depthSize.x != inputSize_.x || frame.depthSize.y != inputSize_.y ||
-        frame.depthMm.size() != expected)
-      throw Error(fmt::format(
-          "frame {} (t = {:.6f}): depth image is {}x{}, expected {}x{} as the dataset's first", frame.index,
-          frame.timestamp, frame.depthSize.x, frame.depthSize.y, inputSize_.x, inputSize_.y));
+  FrameRecord& processFrame(const InputFrame& frame) {
     FrameRecord record;
     record.frame = report_.frames.size();
     record.timestamp = frame.timestamp;
     record.warmup = record.frame < run_.warmup;
     const Clock::time_point start = Clock::now();
-    const kfusion::FrameStatus status = pipeline_->processFrame(frame.depthMm.data());
-    timer_->collect(record.kernelMs, record.kernelCalls);
+    FrameOutcome outcome = setRun_->process();
+    setRun_->timer().collect(record.kernelMs, record.kernelCalls);
     record.hostWallMs = msSince(start);
-    record.pose = pipeline_->pose();
-    record.tracked = status.tracked;
-    record.integrated = status.integrated;
-    record.rendered = status.rendered;
-    record.icpIterations = status.icpIterations;
-    record.residualM = status.residual;
-    record.inlierFraction = status.inlierFraction;
+    record.pose = outcome.pose;
+    record.tracked = outcome.tracked;
+    record.trackingAttempted = outcome.trackingAttempted;
+    record.columns = std::move(outcome.columns);
     estimate_.push_back({frame.timestamp, record.pose});
-    if (frame.hasGroundTruth) frameGroundTruth_.push_back({frame.timestamp, frame.groundTruth});
+    if (frame.groundTruth) frameGroundTruth_.push_back({frame.timestamp, *frame.groundTruth});
     report_.frames.push_back(std::move(record));
-    if (options_.renders && status.rendered) writeRenders(report_.frames.back().frame);
+    if (options_.renders && outcome.rendered) writeRenders(report_.frames.back().frame);
     return report_.frames.back();
   }
 
   void writeRenders(size_t frame) {
-    const std::pair<const char*, const DeviceImage<uchar4>*> images[] = {
-        {"depth", &pipeline_->depthRender()},
-        {"track", &pipeline_->trackRender()},
-        {"volume", &pipeline_->volumeRender()}};
-    for (const auto& [name, image] : images) {
-      const std::vector<uchar4> pixels = image->download();
-      writePng(path(fmt::format("renders/{:06d}_{}.png", frame, name)),
-               reinterpret_cast<const uint8_t*>(pixels.data()), image->size(), 4);
+    for (const RenderImage& render : setRun_->renders()) {
+      const std::vector<uchar4> pixels = render.image->download();
+      writePng(path(fmt::format("renders/{:06d}_{}.png", frame, render.name)),
+               reinterpret_cast<const uint8_t*>(pixels.data()), render.image->size(), 4);
     }
   }
 
   // Ground truth as the accuracy uses it: the dataset's, else what its frames carried.
   const Trajectory& groundTruth() const {
-    if (dataset_ && !dataset_->groundTruth().empty()) return dataset_->groundTruth();
+    if (setRun_ && !setRun_->groundTruth().empty()) return setRun_->groundTruth();
     return frameGroundTruth_;
   }
 
@@ -341,22 +272,22 @@ class RunSession {
   }
 
   void evaluate() {
-    if (!dataset_) {
+    if (!setRun_) {
       report_.accuracy.ateUnavailable = report_.accuracy.rpeUnavailable =
-          "not evaluated: the run stopped before its dataset and ground truth were read (see error)";
+          "not evaluated: the run stopped before its dataset and ground truth were read, or before its set-up "
+          "finished (see error)";
     } else {
       report_.accuracy = evaluateAccuracy(groundTruth(), estimate_);
     }
     checkTracking();
   }
 
-  // Frame 0 is tracked by definition; of the later frames tracking ran on (every tracking_rate-th),
+  // Frame 0 is tracked by definition; of the later frames tracking ran on (the set says which),
   // most must be tracked for the trajectory to say anything about the algorithm.
   void checkTracking() {
-    const size_t rate = size_t(run_.params.integer("tracking_rate"));
     size_t attempted = 0, tracked = 0;
     for (const FrameRecord& f : report_.frames)
-      if (f.frame > 0 && f.frame % rate == 0) {
+      if (f.trackingAttempted) {
         ++attempted;
         tracked += f.tracked;
       }
@@ -364,9 +295,9 @@ class RunSession {
     report_.trackingFailed = true;
     report_.warnings.push_back(fmt::format(
         "tracking failed on most frames: {} of the {} frames after the first that tracking ran on were "
-        "tracked; the trajectory and its accuracy show a lost camera, not the algorithm (check the camera, "
-        "icp.* and volume.* parameters)",
-        tracked, attempted));
+        "tracked; the trajectory and its accuracy show a lost camera, not the algorithm (check the camera "
+        "and the {} parameters)",
+        tracked, attempted, run_.set));
   }
 
   // Every file is attempted, so that one that cannot be written costs only itself; the first error
@@ -404,11 +335,7 @@ class RunSession {
   RunReport report_;
   ProgressLine progress_;
   std::unique_ptr<FramesCsv> csv_;
-  std::unique_ptr<RgbdDataset> dataset_;
-  uint2 inputSize_{0, 0};
-  std::unique_ptr<kfusion::Kernels> kernels_;
-  std::unique_ptr<KernelTimer> timer_;
-  std::unique_ptr<kfusion::Pipeline> pipeline_;
+  std::unique_ptr<SetRun> setRun_;
   Trajectory estimate_, frameGroundTruth_;
 };
 

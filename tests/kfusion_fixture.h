@@ -32,12 +32,12 @@ constexpr uint8_t kBackendPoison = 0x5A;
 
 inline ParamSet defaultParams() {
   std::vector<ParamSpec> specs = paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
+  for (const ParamSpec& s : backendParamSpecs("kfusion")) specs.push_back(s);
   return ParamSet(specs);
 }
 
 inline std::unique_ptr<Kernels> makeKernels(const std::string& backend) {
-  return makeKFusionKernels(backend, defaultParams());
+  return slamperf::makeKernels<Kernels>("kfusion", backend, defaultParams());
 }
 
 // ---- moving data in and out of a backend ----

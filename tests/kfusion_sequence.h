@@ -39,11 +39,11 @@ inline SequenceResult runSequence(const std::string& backend, const std::string&
                                   size_t maxFrames = std::numeric_limits<size_t>::max(),
                                   TimingMode timing = TimingMode::events) {
   std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& spec : backendParamSpecs()) specs.push_back(spec);
+  for (const ParamSpec& spec : backendParamSpecs("kfusion")) specs.push_back(spec);
   ParamSet params(specs);
   for (const auto& [key, value] : overrides) params.set(key, value, "test");
   const auto data = openRgbdDataset(dataset);
-  const auto kernels = makeKFusionKernels(backend, params);
+  const auto kernels = makeKernels<kfusion::Kernels>("kfusion", backend, params);
   const auto timer = kernels->device().makeTimer(kfusion::kKernelCount, timing);
   const Intrinsics camera = data->intrinsics().value_or(Intrinsics{525, 525, 319.5f, 239.5f});
   kfusion::Pipeline pipeline(*kernels, kfusion::fromParams(params), data->depthSize(), camera, *timer);

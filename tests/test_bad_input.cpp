@@ -443,7 +443,7 @@ TEST(BadInputMemory, VolumeBeyondTheMemoryLimitNamesTheParameterBeforeAllocating
 
 // A GPU's memory cannot be exhausted here; the check it gets is tested on made-up figures.
 TEST(BadInputMemory, VolumeBeyondADevicesMemoryOrLargestBufferNamesTheParameter) {
-  const kfusion::MemoryNeeds needs{4294967296, 2000000};
+  const MemoryUse needs{"TSDF volume", 4294967296, "images", 2000000};
   EXPECT_NO_THROW(checkFitsDevice("volume.resolution=1024", needs, {80000000000, 80000000000, "test"}, "GPU"));
   EXPECT_EQ(errorOf([&] { checkFitsDevice("volume.resolution=1024", needs, {3000000000, 6000000000, "free (test)"}, "GPU"); }),
             "volume.resolution=1024 needs 4.3 GB of device memory for the TSDF volume and 2 MB for images; GPU has "

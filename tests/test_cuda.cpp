@@ -57,7 +57,7 @@ using kfusion::TrackData;
 
 ParamSet allParams() {
   std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
+  for (const ParamSpec& s : backendParamSpecs("kfusion")) specs.push_back(s);
   return ParamSet(specs);
 }
 
@@ -107,7 +107,7 @@ TEST(CudaDevices, WithoutADeviceAskingForTheBackendSaysWhy) {
   const BackendStatus s = cuda::status();
   if (s.available) GTEST_SKIP() << "there is a CUDA device: " << s.detail;
   try {
-    makeKFusionKernels("cuda", allParams());
+    makeKernels<kfusion::Kernels>("kfusion", "cuda", allParams());
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
@@ -128,7 +128,7 @@ TEST(CudaDevices, SelectsByIndexAndByNameSubstring) {
   // The registry passes the `device` parameter through.
   ParamSet params = allParams();
   params.set("device", "0");
-  EXPECT_EQ(makeKFusionKernels("cuda", params)->device().info().name, info.name);
+  EXPECT_EQ(makeKernels<kfusion::Kernels>("kfusion", "cuda", params)->device().info().name, info.name);
 }
 
 TEST(CudaDevices, NoMatchIsAnErrorListingTheDevicesFound) {
@@ -170,7 +170,7 @@ TEST(CudaBuffers, RoundTripKeepsEveryByte) {
 TEST(CudaBuffers, ImagesOfAnotherBackendAreRefused) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const auto cpp = makeKFusionKernels("cpp", allParams());
+  const auto cpp = makeKernels<kfusion::Kernels>("kfusion", "cpp", allParams());
   const DeviceImage<float> hostImage(cpp->device(), {8, 8});
   DeviceImage<float3> out(k->device(), {8, 8});
   try {
@@ -243,7 +243,7 @@ TEST(CudaKernels, AcquireGivesTheFrameInAnyNumberOfChunks) {
 TEST(CudaKernels, ReductionIsTheSameEveryRunAndMatchesCppOnLargeImages) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const auto cpp = makeKFusionKernels("cpp", allParams());
+  const auto cpp = makeKernels<kfusion::Kernels>("kfusion", "cpp", allParams());
   const uint64_t seed = testSeed();
   Rng rng(seed);
   // 1.1 M rows: more than the 1024 blocks of 256 threads reach at 4 rows each, so threads loop.
@@ -350,7 +350,7 @@ size_t voxelsApart(const std::vector<short2>& a, const std::vector<short2>& b, s
 void expectSweepMatchesCppAndCulled(const kfusion::VolumeGeometry& g, const std::vector<short2>& start,
                                     const Camera& camera, const std::vector<std::vector<float>>& depths,
                                     const std::vector<Eigen::Isometry3d>& poses, float mu, float maxWeight) {
-  const auto cpp = makeKFusionKernels("cpp", allParams()), culled = cudaKernels(),
+  const auto cpp = makeKernels<kfusion::Kernels>("kfusion", "cpp", allParams()), culled = cudaKernels(),
              sweep = cuda::makeKFusionKernels({"", false, cuda::Options{}.icp, cuda::IntegrateMode::sweep});
   Kernels* kernels[3] = {cpp.get(), culled.get(), sweep.get()};
   const char* names[3] = {"cpp", "cuda culled", "cuda sweep"};

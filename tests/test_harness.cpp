@@ -172,7 +172,7 @@ TEST(ResolveRun, CommandLineOverConfigsOverDefaults) {
   EXPECT_TRUE(run.params.has("openmp.schedule"));  // the backends' parameters are in the same set
 
   RunOptions bare;
-  EXPECT_EQ(resolveRun(bare).backend, bestBackend());
+  EXPECT_EQ(resolveRun(bare).backend, bestBackend("kfusion"));
   EXPECT_FALSE(resolveRun(bare).frames.has_value());
 }
 
@@ -234,8 +234,8 @@ TEST(RunFolder, ShortRunWritesFramesTrajectoryAndSummary) {
   EXPECT_EQ(s["status"], "complete");
   EXPECT_FALSE(s.contains("error"));
   EXPECT_EQ(s["set"], "kfusion");
-  EXPECT_EQ(s["backend"], bestBackend());
-  EXPECT_EQ(s["device"]["backend"], bestBackend());
+  EXPECT_EQ(s["backend"], bestBackend("kfusion"));
+  EXPECT_EQ(s["device"]["backend"], bestBackend("kfusion"));
   EXPECT_GT(s["machine"]["logical_cores"].get<int>(), 0);
   EXPECT_FALSE(s["build"]["version"].get<std::string>().empty());
   EXPECT_EQ(s["dataset"]["spec"], "synthetic:room");

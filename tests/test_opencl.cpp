@@ -149,10 +149,10 @@ TEST(OpenCLDevices, SelectsByIndexAndByNameSubstring) {
   const auto& first = opencl::enumerate().devices.front();
   EXPECT_EQ(opencl::selectDevice(first.platformName).platform, first.platform);
   // The registry passes the "device" parameter through.
-  std::vector<ParamSpec> specs = backendParamSpecs();
+  std::vector<ParamSpec> specs = backendParamSpecs("kfusion");
   ParamSet params(specs);
   params.set("device", std::to_string(first.index));
-  EXPECT_EQ(makeKFusionKernels("opencl", params)->device().info().name, first.name);
+  EXPECT_EQ(makeKernels<kfusion::Kernels>("kfusion", "opencl", params)->device().info().name, first.name);
 }
 
 TEST(OpenCLDevices, NoMatchIsAnErrorListingTheDevicesFound) {
@@ -424,8 +424,8 @@ TEST(OpenCLLayouts, CpuAndGpuLayoutsMatchCpp) {
   RgbdFrame frame;
   ASSERT_TRUE(dataset->next(frame));
   const Intrinsics camera = *dataset->intrinsics();
-  std::vector<ParamSpec> specs = backendParamSpecs();
-  const ChainOutputs expected = runChain(*makeKFusionKernels("cpp", ParamSet(specs)), frame, camera);
+  std::vector<ParamSpec> specs = backendParamSpecs("kfusion");
+  const ChainOutputs expected = runChain(*makeKernels<kfusion::Kernels>("kfusion", "cpp", ParamSet(specs)), frame, camera);
   const char* names[] = {"depth",     "filtered", "halved",      "vertex",      "normal",
                          "refVertex", "refNormal", "track",      "volume",      "renderDepth",
                          "renderTrack", "renderVolume"};

@@ -16,7 +16,7 @@ namespace {
 
 ParamSet kfusionParams() {
   std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
+  for (const ParamSpec& s : backendParamSpecs("kfusion")) specs.push_back(s);
   return ParamSet(specs);
 }
 
@@ -258,7 +258,7 @@ TEST(ParamSet, TypeNames) {
   EXPECT_EQ(typeName(types[2]), "true or false");
   EXPECT_EQ(typeName(types[3]), "one of fast, exact");
   EXPECT_EQ(typeName(types[6]), "text");
-  for (const ParamSpec& s : backendParamSpecs()) {
+  for (const ParamSpec& s : backendParamSpecs("kfusion")) {
     if (s.name == "openmp.schedule") {
       EXPECT_EQ(typeName(s), "one of static, dynamic, guided");
     }
@@ -267,7 +267,7 @@ TEST(ParamSet, TypeNames) {
 
 TEST(ParamSet, EverySpecIsDescribedAndItsDefaultIsInRange) {
   std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
+  for (const ParamSpec& s : backendParamSpecs("kfusion")) specs.push_back(s);
   for (const ParamSpec& s : specs) {
     EXPECT_FALSE(s.description.empty()) << s.name;
     EXPECT_NO_THROW(ParamSet({s})) << s.name;  // the constructor validates the default
@@ -361,7 +361,7 @@ TEST(Registry, BackendsAreListedAndUnknownOnesExplained) {
   for (const BackendStatus& b : backends) EXPECT_FALSE(b.detail.empty()) << b.name;
   const ParamSet params = kfusionParams();
   try {
-    makeKFusionKernels("vulkan", params);
+    makeSetKernels("kfusion", "vulkan", params);
     ADD_FAILURE() << "accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("'vulkan'"), std::string::npos) << e.what();
@@ -369,7 +369,7 @@ TEST(Registry, BackendsAreListedAndUnknownOnesExplained) {
   for (const BackendStatus& b : backends)
     if (!b.available) {
       try {
-        makeKFusionKernels(b.name, params);
+        makeSetKernels("kfusion", b.name, params);
         ADD_FAILURE() << b.name << " accepted";
       } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find(b.detail), std::string::npos) << e.what();

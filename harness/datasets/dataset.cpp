@@ -6,6 +6,21 @@
 
 namespace slamperf {
 
+const std::vector<DatasetKind>& datasetKinds() {
+  static const std::vector<DatasetKind> kinds = [] {
+    return std::vector<DatasetKind>{
+        {"rgbd",
+         "RGB-D stream: depth (mm) and colour frames",
+         {fmt::format("synthetic:<scene>[,frames=N,noise=none|kinect|tof,seed=S,width=W,height=H]  built in, exact "
+                      "ground truth; scenes: {}",
+                      fmt::join(syntheticSceneNames(), ", ")),
+          "tum:<dir>   TUM RGB-D layout (rgb.txt, depth.txt, groundtruth.txt), also ICL-NUIM's TUM release",
+          "raw:<file>  SLAMBench .raw (no intrinsics: set camera=fx,fy,cx,cy)"}},
+    };
+  }();
+  return kinds;
+}
+
 std::unique_ptr<RgbdDataset> openRgbdDataset(const std::string& spec) {
   const size_t colon = spec.find(':');
   const std::string scheme = spec.substr(0, colon);

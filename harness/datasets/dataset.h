@@ -118,23 +118,38 @@ struct RgbdFrame {
   Eigen::Isometry3d groundTruth = Eigen::Isometry3d::Identity();  // camera to world, when known
 };
 
-class RgbdDataset {
+// The kinds of dataset: each set's descriptor names the kind it reads, and `list` shows each kind
+// with its specs. A kind has its own frame type and opener (openRgbdDataset for "rgbd").
+struct DatasetKind {
+  std::string name;                // "rgbd"
+  std::string description;         // "RGB-D stream: depth (mm) + colour frames"
+  std::vector<std::string> specs;  // the accepted specs, one help line each
+};
+const std::vector<DatasetKind>& datasetKinds();
+
+// What every dataset, of any kind, tells the harness.
+class Dataset {
  public:
-  virtual ~RgbdDataset() = default;
+  virtual ~Dataset() = default;
   // e.g. "tum:/data/fr1_rpy_250 (250 frames, 640x480, TUM freiburg1 intrinsics)"
   virtual std::string description() const = 0;
+  virtual std::optional<size_t> frameCount() const = 0;
+  // The full ground truth, empty when there is none.
+  virtual const Trajectory& groundTruth() const = 0;
+};
+
+// The "rgbd" kind.
+class RgbdDataset : public Dataset {
+ public:
   virtual uint2 depthSize() const = 0;
   // Of the depth image; nullopt when the format has none (raw).
   virtual std::optional<Intrinsics> intrinsics() const = 0;
   // Where intrinsics() come from, for the console and summary.json, e.g. "TUM freiburg1, from the
   // folder name 'fr1_rpy_250'" or "/data/seq/camera.txt"; empty when there are none.
   virtual std::string intrinsicsSource() const = 0;
-  virtual std::optional<size_t> frameCount() const = 0;
   // Fills `frame` (reusing its buffers) with the next frame; false at the end. Throws Error
   // (naming the file, and line where there is one) on bad data.
   virtual bool next(RgbdFrame& frame) = 0;
-  // The full ground truth, empty when there is none.
-  virtual const Trajectory& groundTruth() const = 0;
 };
 
 // Opens a dataset from its spec (see the top of this file). An unknown scheme, scene or option is

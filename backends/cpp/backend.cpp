@@ -1,0 +1,12 @@
+// The serial C++ backend and the sets it runs.
+#include "cpp/kfusion.h"
+#include "registry.h"
+
+namespace slamperf {
+
+void registerCppBackend(BackendRegistry& registry) {
+  registry.add(BackendEntry{"cpp", [] { return BackendStatus{"cpp", true, "serial C++"}; }, {}, {}});
+  registry.add(KernelsEntry{"kfusion", "cpp", {}, [](const ParamSet&) { return kfusion::makeCppKernels(); }});
+}
+
+}  // namespace slamperf

@@ -1,0 +1,48 @@
+// The CUDA backend and the sets it runs. Its parameters are registered in every build (a config
+// for a GPU machine parses anywhere); the factories and the device exist where nvcc built it.
+#include "registry.h"
+
+#ifdef SLAMPERF_HAVE_CUDA
+#include "cuda/kfusion.h"
+#endif
+
+namespace slamperf {
+
+void registerCudaBackend(BackendRegistry& registry) {
+  BackendEntry backend{"cuda",
+                       {},
+                       {gpuDeviceParam(),
+                        {"cuda.fmad", ParamType::boolean, "false", 0, 0,
+                         "CUDA: let nvcc fuse multiply-adds (faster, no longer bit-identical to cpp)"}},
+                       {}};
+  KernelsEntry kfusion{
+      "kfusion",
+      "cuda",
+      {{"cuda.icp", ParamType::choice, "persistent", 0, 0,
+        "CUDA: where the ICP runs: host (solve on the host each iteration), device (solve on the GPU), "
+        "graph (device, replayed as a CUDA graph), fused, fused_graph (track+reduce+solve in one kernel), "
+        "persistent (the frame's whole ICP in one kernel)",
+        {"host", "device", "graph", "fused", "fused_graph", "persistent"}},
+       {"cuda.integrate", ParamType::choice, "culled", 0, 0,
+        "CUDA: which voxels integrate visits: culled (each voxel row's part inside the camera frustum, no "
+        "deeper than the deepest depth sample + mu) or sweep (every voxel of the volume read, as SLAMBench "
+        "visits every voxel; to compare with the copy bandwidth); the same volume either way",
+        {"culled", "sweep"}}},
+      {}};
+#ifdef SLAMPERF_HAVE_CUDA
+  backend.status = [] {
+    BackendStatus status = cuda::status();
+    status.gpu = status.available;
+    return status;
+  };
+  kfusion.make = [](const ParamSet& params) { return cuda::makeKFusionKernels(params); };
+#else
+  backend.status = [] {
+    return BackendStatus{"cuda", false, "not compiled in: configure with nvcc on PATH (SLAMPERF_WITH_CUDA)"};
+  };
+#endif
+  registry.add(std::move(backend));
+  registry.add(std::move(kfusion));
+}
+
+}  // namespace slamperf

@@ -1,0 +1,28 @@
+// The OpenCL backend and the sets it runs. Its parameters are registered in every build; the
+// factories and devices exist where OpenCL is compiled in.
+#include "registry.h"
+
+#ifdef SLAMPERF_HAVE_OPENCL
+#include "opencl/kfusion.h"
+#endif
+
+namespace slamperf {
+
+void registerOpenclBackend(BackendRegistry& registry) {
+  BackendEntry backend{"opencl", {}, {gpuDeviceParam()}, {}};
+  KernelsEntry kfusion{"kfusion", "opencl", {}, {}};
+#ifdef SLAMPERF_HAVE_OPENCL
+  backend.status = opencl::status;
+  backend.devices = opencl::describeDevices;
+  kfusion.make = [](const ParamSet& params) { return opencl::makeKFusionKernels(params); };
+#else
+  backend.status = [] {
+    return BackendStatus{"opencl", false,
+                         "not compiled in: configured without OpenCL (no headers/loader, or SLAMPERF_WITH_OPENCL=OFF)"};
+  };
+#endif
+  registry.add(std::move(backend));
+  registry.add(std::move(kfusion));
+}
+
+}  // namespace slamperf

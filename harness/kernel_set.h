@@ -1,0 +1,94 @@
+// A kernel set as the harness sees it: the descriptor every set declares once (sets/<set>.cpp),
+// from which the run driver, frames.csv and summary.json, `report`, `list` and the progress line
+// work without knowing any set by name.
+//
+// A descriptor gives
+//   - its name, a one-line description and its layout: kernels in pipeline order with their
+//     stages, which stages count towards the computation time, and the set's own per-frame
+//     columns (flags such as kfusion's `integrated` are counted in summary.json);
+//   - its parameters (ParamSpecs, checked before anything runs) and the dataset kind it reads
+//     (datasets/dataset.h's kinds: "rgbd", ...);
+//   - `start`, which opens the dataset, makes the backend's kernels through the backend registry
+//     (backends/registry.h) and builds the pipeline: a SetRun that the driver then asks, frame by
+//     frame, to read and to process.
+// Adding a set is a new sets/<set>.cpp and one line in sets/sets.cpp; no harness file changes.
+#pragma once
+
+#include <functional>
+#include <iosfwd>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "common/device.h"
+#include "common/params.h"
+#include "profile.h"
+#include "trajectory.h"
+
+namespace slamperf {
+
+struct RunReport;
+
+// The frame a SetRun has read, as the driver records it.
+struct InputFrame {
+  double timestamp = 0;  // the dataset's, seconds
+  std::optional<Eigen::Isometry3d> groundTruth;
+};
+
+// What a set's pipeline says of one frame. `columns` follow the layout's columns.
+struct FrameOutcome {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // the sensor's estimate, sensor to world
+  bool tracked = false;            // the estimate was accepted (the first frame: by definition)
+  bool trackingAttempted = false;  // tracking ran on this frame (after the first; at the set's rate)
+  bool rendered = false;           // render images are new (written with --renders)
+  std::vector<double> columns;
+};
+
+// A render image of the last rendered frame, for --renders (RGBA, 8 bits a channel).
+struct RenderImage {
+  std::string name;
+  const DeviceImage<uchar4>* image;
+};
+
+// One run of a set: its dataset, its backend's kernels and its pipeline, made by the descriptor's
+// start. The driver times read() as the frame's read time, and process() as its host wall time.
+class SetRun {
+ public:
+  virtual ~SetRun() = default;
+  // Reads the next input frame; nullopt at the end. Throws Error on bad data.
+  virtual std::optional<InputFrame> read() = 0;
+  // Runs the pipeline on the frame read last; every kernel is timed into timer().
+  virtual FrameOutcome process() = 0;
+  virtual KernelTimer& timer() = 0;
+  // The dataset's whole ground truth (empty when it has none).
+  virtual const Trajectory& groundTruth() const = 0;
+  virtual std::vector<RenderImage> renders() const { return {}; }
+};
+
+// What start() is given. It fills the report's dataset, input, camera and device fields as it
+// learns them, so that a run failing half-way through set-up still says how far it got.
+struct SetRunContext {
+  const ParamSet& params;  // the set's and the backends' parameters, checked
+  std::string backend, dataset;
+  TimingMode timing;
+  RunReport& report;
+  std::ostream* console;  // null when quiet
+};
+
+struct KernelSetDescriptor {
+  std::string name, description;
+  KernelSetLayout layout;
+  std::function<std::vector<ParamSpec>()> params;
+  std::string datasetKind;  // the kind of dataset it reads (datasets/dataset.h)
+  std::function<std::unique_ptr<SetRun>(const SetRunContext&)> start;
+};
+
+// Every set of this build (sets/sets.cpp), in the order `list` shows them.
+const std::vector<KernelSetDescriptor>& kernelSets();
+// The set named `name`; throws Error listing the known sets.
+const KernelSetDescriptor& kernelSet(const std::string& name);
+
+}  // namespace slamperf
