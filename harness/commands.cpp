@@ -78,6 +78,10 @@ void listMatrix(std::ostream& out) {
   out << " default\n";
   for (const KernelSetDescriptor& set : kernelSets()) {
     out << fmt::format("{:<10}", set.name);
+    if (!set.ownBackend.empty()) {
+      out << fmt::format(" runs on {} only (a peer's set)\n", set.ownBackend);
+      continue;
+    }
     for (const auto& b : backends) {
       std::string cell = "yes";
       if (!backendRegistry().find(set.name, b.name))
@@ -128,6 +132,7 @@ void listEverything(std::ostream& out) {
   for (const KernelSetDescriptor& set : kernelSets()) {
     out << '\n';
     listParams(out, set.name + " parameters (name, default, description / type):", set.params());
+    if (!set.ownBackend.empty()) continue;
     out << '\n';
     listParams(out, set.name + " backend parameters:", backendParamSpecs(set.name));
   }

@@ -84,10 +84,16 @@ struct KernelSetDescriptor {
   std::function<std::vector<ParamSpec>()> params;
   std::string datasetKind;  // the kind of dataset it reads (datasets/dataset.h)
   std::function<std::unique_ptr<SetRun>(const SetRunContext&)> start;
+  // Empty for slamperf's sets, which run on the registry's backends. A peer's set (a program in
+  // bench/ wrapping another library, added with addKernelSet) names the one backend it runs on,
+  // e.g. "opencv", and takes no backend parameters.
+  std::string ownBackend;
 };
 
-// Every set of this build (sets/sets.cpp), in the order `list` shows them.
+// Every set of this build (sets/sets.cpp), in the order `list` shows them, then those added.
 const std::vector<KernelSetDescriptor>& kernelSets();
+// Adds a set to this program's, before its first command (a peer program's own set).
+void addKernelSet(KernelSetDescriptor set);
 // The set named `name`; throws Error listing the known sets.
 const KernelSetDescriptor& kernelSet(const std::string& name);
 

@@ -57,10 +57,28 @@ std::vector<std::string> knownSets() {
 }
 
 ParamSet setParams(const std::string& set) {
-  std::vector<ParamSpec> specs = kernelSet(set).params();
-  for (auto& spec : backendParamSpecs(set)) specs.push_back(std::move(spec));
+  const KernelSetDescriptor& descriptor = kernelSet(set);
+  std::vector<ParamSpec> specs = descriptor.params();
+  if (descriptor.ownBackend.empty())
+    for (auto& spec : backendParamSpecs(set)) specs.push_back(std::move(spec));
   return ParamSet(std::move(specs));
 }
+
+namespace {
+
+// The backend a run of `set` uses: the one asked for, else the set's best; checked.
+std::string chooseBackend(const KernelSetDescriptor& set, const std::string& asked) {
+  if (!set.ownBackend.empty()) {
+    if (!asked.empty() && asked != set.ownBackend)
+      throw Error(fmt::format("set '{}' runs on {} only, not on backend '{}'", set.name, set.ownBackend, asked));
+    return set.ownBackend;
+  }
+  const std::string backend = asked.empty() ? bestBackend(set.name) : asked;
+  if (std::string why; !canRun(set.name, backend, &why)) throw Error(why);
+  return backend;
+}
+
+}  // namespace
 
 ResolvedRun resolveRun(const RunOptions& options) {
   std::vector<ConfigFile> configs;
@@ -75,8 +93,7 @@ ResolvedRun resolveRun(const RunOptions& options) {
   for (const auto& c : configs) applyParams(params, c.params);
   for (const auto& p : options.params) applyParams(params, {parseParamArgument(p)});
   const std::string backend = lastSetting(options.backend, configs, &ConfigFile::backend, std::string());
-  const std::string chosenBackend = backend.empty() ? bestBackend(set) : backend;
-  if (std::string why; !canRun(set, chosenBackend, &why)) throw Error(why);
+  const std::string chosenBackend = chooseBackend(kernelSet(set), backend);
   const std::string dataset =
       lastSetting(options.dataset, configs, &ConfigFile::dataset, std::string("synthetic:room"));
   const std::optional<size_t> frames = lastCount(options.frames, configs, &ConfigFile::frames);

@@ -6,10 +6,18 @@
 
 namespace slamperf {
 
-const std::vector<KernelSetDescriptor>& kernelSets() {
-  static const std::vector<KernelSetDescriptor> sets = {kfusionSet()};
-  return sets;
+namespace {
+
+std::vector<KernelSetDescriptor>& sets() {
+  static std::vector<KernelSetDescriptor> all = {kfusionSet()};
+  return all;
 }
+
+}  // namespace
+
+const std::vector<KernelSetDescriptor>& kernelSets() { return sets(); }
+
+void addKernelSet(KernelSetDescriptor set) { sets().push_back(std::move(set)); }
 
 const KernelSetDescriptor& kernelSet(const std::string& name) {
   std::vector<std::string> names;
