@@ -67,3 +67,26 @@ endmacro()
 function(slamperf_report)
   message(STATUS "slamperf ${PROJECT_VERSION} (${CMAKE_BUILD_TYPE}):\n  serial C++ backend: yes${SLAMPERF_REPORT}")
 endfunction()
+
+# OpenCV's rgbd module (opencv_contrib; Debian's libopencv-contrib-dev), for the peer program
+# bench/opencv_odometry.cpp; looked for where OpenCV itself is in the build. A function, so that its
+# find_package leaves the caller's OpenCV_LIBS (what the harness links: the image I/O modules) as
+# they were. Sets SLAMPERF_HAVE_OPENCV_RGBD and SLAMPERF_OPENCV_RGBD_LIBS.
+function(slamperf_optional_opencv_rgbd)
+  set(part "OpenCV RGB-D odometry peer (bench/opencv_odometry)")
+  set(have OFF)
+  if(NOT SLAMPERF_HAVE_OPENCV)
+    set(status "no (OpenCV is not in the build)")
+  else()
+    find_package(OpenCV QUIET COMPONENTS core imgproc rgbd)
+    if(OpenCV_FOUND)
+      set(have ON)
+      set(status "yes (OpenCV ${OpenCV_VERSION})")
+      set(SLAMPERF_OPENCV_RGBD_LIBS ${OpenCV_LIBS} PARENT_SCOPE)
+    else()
+      set(status "no (OpenCV's rgbd module not found; scripts/setup.sh installs libopencv-contrib-dev)")
+    endif()
+  endif()
+  set(SLAMPERF_HAVE_OPENCV_RGBD ${have} PARENT_SCOPE)
+  set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  ${part}: ${status}" PARENT_SCOPE)
+endfunction()

@@ -3,10 +3,12 @@
 # CUDA is not installed here: the CUDA backend is built when nvcc is already on the machine.
 set -euo pipefail
 
+# OpenCV: libopencv-dev holds OpenCVConfig.cmake (the per-module -dev packages have none, so CMake
+# would not find OpenCV), libopencv-contrib-dev the rgbd module of bench/opencv_odometry.cpp.
 packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev
-  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libpng-dev
+  libopencv-dev libopencv-contrib-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev libglfw3-dev
   ocl-icd-opencl-dev opencl-headers pocl-opencl-icd clinfo
 )

@@ -1,10 +1,18 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB SLAMPERF_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT SLAMPERF_HAVE_OPENCV_RGBD)
+  list(REMOVE_ITEM SLAMPERF_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_opencv_odometry.cpp)
+endif()
 add_executable(slamperf_tests ${SLAMPERF_TEST_SOURCES})
 target_link_libraries(slamperf_tests PRIVATE slamperf_harness GTest::gtest GTest::gtest_main)
 target_compile_definitions(slamperf_tests PRIVATE SLAMPERF_BINARY="$<TARGET_FILE:slamperf>")
 add_dependencies(slamperf_tests slamperf)
+if(SLAMPERF_HAVE_OPENCV_RGBD)  # the peer program in bench/
+  target_compile_definitions(slamperf_tests PRIVATE
+                             SLAMPERF_OPENCV_ODOMETRY_BINARY="$<TARGET_FILE:slamperf_opencv_odometry>")
+  add_dependencies(slamperf_tests slamperf_opencv_odometry)
+endif()
 # Tests of what the timers measure run alone: on a GPU that other test processes share, the driver
 # time-slices the contexts, and an event on an idle stream is stamped when its context next runs
 # (a 2 ms host wait between two events once read 1.35 ms under ctest -j16).
