@@ -68,25 +68,50 @@ function(slamperf_report)
   message(STATUS "slamperf ${PROJECT_VERSION} (${CMAKE_BUILD_TYPE}):\n  serial C++ backend: yes${SLAMPERF_REPORT}")
 endfunction()
 
-# OpenCV's rgbd module (opencv_contrib; Debian's libopencv-contrib-dev), for the peer program
-# bench/opencv_odometry.cpp; looked for where OpenCV itself is in the build. A function, so that its
-# find_package leaves the caller's OpenCV_LIBS (what the harness links: the image I/O modules) as
-# they were. Sets SLAMPERF_HAVE_OPENCV_RGBD and SLAMPERF_OPENCV_RGBD_LIBS.
-function(slamperf_optional_opencv_rgbd)
-  set(part "OpenCV RGB-D odometry peer (bench/opencv_odometry)")
-  set(have OFF)
-  if(NOT SLAMPERF_HAVE_OPENCV)
-    set(status "no (OpenCV is not in the build)")
+# The peer's OpenCV, in a function of its own: OpenCVConfig.cmake appends to OpenCV_LIBS, so in the
+# caller's scope the harness would link the rgbd module too.
+function(_slamperf_find_opencv_rgbd)
+  find_package(OpenCV QUIET COMPONENTS core imgproc rgbd)
+  set(SLAMPERF_HAVE_OPENCV_RGBD "${OpenCV_FOUND}" PARENT_SCOPE)
+  set(SLAMPERF_OPENCV_RGBD_LIBS "${OpenCV_LIBS}" PARENT_SCOPE)
+  set(SLAMPERF_OPENCV_RGBD_VERSION "${OpenCV_VERSION}" PARENT_SCOPE)
+endfunction()
+
+# OpenCV (Debian: libopencv-dev holds OpenCVConfig.cmake, libopencv-contrib-dev the rgbd module) has
+# two uses. The peer program bench/opencv_odometry.cpp needs core, imgproc and rgbd: built when they
+# are found (SLAMPERF_HAVE_OPENCV_RGBD, SLAMPERF_OPENCV_RGBD_LIBS). The harness reads images through
+# OpenCV (SLAMPERF_HAVE_OPENCV; OpenCV_LIBS and OpenCV_INCLUDE_DIRS, which harness/CMakeLists.txt
+# uses, then name core, imgcodecs and imgproc) only with SLAMPERF_OPENCV_IMAGE_IO: there libpng
+# prints its own messages on stderr and a damaged PNG is only "cannot decode image", where the
+# harness's libpng reader names the problem in its one-line error (BadInputImages.* and
+# DatasetsFuzz.* test that).
+macro(slamperf_optional_opencv)
+  set(SLAMPERF_HAVE_OPENCV OFF)
+  set(SLAMPERF_HAVE_OPENCV_RGBD OFF)
+  set(SLAMPERF_OPENCV_RGBD_LIBS "")
+  set(_peer "OpenCV RGB-D odometry peer (bench/opencv_odometry)")
+  if(SLAMPERF_WITH_OPENCV STREQUAL "OFF")
+    set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  ${_peer}: no (SLAMPERF_WITH_OPENCV=OFF)")
+    set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  OpenCV image I/O: no (SLAMPERF_WITH_OPENCV=OFF; libpng reads PNG)")
   else()
-    find_package(OpenCV QUIET COMPONENTS core imgproc rgbd)
-    if(OpenCV_FOUND)
-      set(have ON)
-      set(status "yes (OpenCV ${OpenCV_VERSION})")
-      set(SLAMPERF_OPENCV_RGBD_LIBS ${OpenCV_LIBS} PARENT_SCOPE)
+    _slamperf_find_opencv_rgbd()
+    if(SLAMPERF_HAVE_OPENCV_RGBD)
+      set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  ${_peer}: yes (OpenCV ${SLAMPERF_OPENCV_RGBD_VERSION})")
+    elseif(SLAMPERF_WITH_OPENCV STREQUAL "ON")
+      message(FATAL_ERROR "SLAMPERF_WITH_OPENCV=ON but OpenCV with its rgbd module was not found "
+                          "(scripts/setup.sh installs libopencv-dev and libopencv-contrib-dev)")
     else()
-      set(status "no (OpenCV's rgbd module not found; scripts/setup.sh installs libopencv-contrib-dev)")
+      set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  ${_peer}: no (OpenCV with its rgbd module not found; scripts/setup.sh installs it)")
+    endif()
+    if(SLAMPERF_OPENCV_IMAGE_IO)
+      find_package(OpenCV QUIET COMPONENTS core imgcodecs imgproc)
+      if(NOT OpenCV_FOUND)
+        message(FATAL_ERROR "SLAMPERF_OPENCV_IMAGE_IO=ON but OpenCV's imgcodecs was not found (scripts/setup.sh installs it)")
+      endif()
+      set(SLAMPERF_HAVE_OPENCV ON)
+      set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  OpenCV image I/O: yes (SLAMPERF_OPENCV_IMAGE_IO=ON: any format OpenCV decodes)")
+    else()
+      set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  OpenCV image I/O: no (libpng reads PNG; SLAMPERF_OPENCV_IMAGE_IO=ON reads any format through OpenCV)")
     endif()
   endif()
-  set(SLAMPERF_HAVE_OPENCV_RGBD ${have} PARENT_SCOPE)
-  set(SLAMPERF_REPORT "${SLAMPERF_REPORT}\n  ${part}: ${status}" PARENT_SCOPE)
-endfunction()
+endmacro()
