@@ -59,12 +59,15 @@
 #include "kfusion/pipeline.h"
 #include "metrics.h"
 #include "registry.h"
+#include "testing/data.h"
+#include "testing/kfusion_inputs.h"
 
 namespace slamperf::cuda {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 using kfusion::Kernels;
+using testkit::dataFolder;
 
 constexpr size_t kFrames = 100;
 constexpr size_t kWarmupFrames = 8;
@@ -131,11 +134,6 @@ struct Sequence {
   Trajectory groundTruth;
 };
 
-std::string dataFolder() {
-  if (const char* env = std::getenv("SLAMPERF_DATA")) return env;
-  return "../shared/data";
-}
-
 // Read once, so that decoding PNGs stays out of every run.
 const Sequence& sequence(const std::string& name) {
   static std::map<std::string, std::unique_ptr<Sequence>> cache;
@@ -159,9 +157,7 @@ const Sequence& sequence(const std::string& name) {
 }
 
 ParamSet settings(const Sequence& s, int ratio) {
-  std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& spec : backendParamSpecs()) specs.push_back(spec);
-  ParamSet p(specs);
+  ParamSet p = kfusiontest::defaultParams();
   p.set("compute_size_ratio", std::to_string(ratio));
   p.set("integration_rate", "1");
   p.set("rendering_rate", "4");

@@ -1,6 +1,6 @@
 // KinectFusion kernels x backends x sizes, and whole frames through kfusion::Pipeline.
 //
-// Inputs are realistic: a plane + sphere scene (tests/kfusion_test_inputs.h) seen by a
+// Inputs are realistic: a plane + sphere scene (testing/scene.h) seen by a
 // Kinect-like camera, with sensor noise; the TSDF volume has that scene integrated into it
 // beforehand, so raycasts march the distances a real run marches. Inputs are built once per
 // size and uploaded once per backend, outside the timed loops. Each iteration ends with
@@ -27,12 +27,14 @@
 #include "kfusion/params.h"
 #include "kfusion/pipeline.h"
 #include "registry.h"
-#include "tests/kfusion_test_inputs.h"
+#include "testing/backends.h"
+#include "testing/device_buffers.h"
+#include "testing/kfusion_inputs.h"
 
 namespace slamperf::kfusion {
 namespace {
 
-using namespace slamperf::testinputs;  // NOLINT: the scene generators
+using namespace slamperf::kfusiontest;  // NOLINT: the scene generators
 
 constexpr uint2 kInputSize = {640, 480};  // the sensor; compute sizes are this divided by 1 or 2
 constexpr uint2 kComputeSizes[] = {{320, 240}, {640, 480}};
@@ -40,19 +42,6 @@ constexpr unsigned kVolumeResolutions[] = {128, 256};
 constexpr double kVolumeSize = 2.0;  // metres, the default volume.size
 constexpr float kMu = 0.1f, kNear = 0.4f, kFar = 4.0f;
 constexpr double kPi = 3.14159265358979323846;
-
-ParamSet defaultParams() {
-  std::vector<ParamSpec> specs = paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
-  return ParamSet(specs);
-}
-
-std::vector<std::string> availableBackends() {
-  std::vector<std::string> names;
-  for (const BackendStatus& b : listBackends())
-    if (b.available) names.push_back(b.name);
-  return names;
-}
 
 // One Kernels per backend for the whole run, as the harness holds it.
 Kernels& kernelsFor(const std::string& backend) {
@@ -104,13 +93,9 @@ const HostFrame& hostFrame(uint2 size) {
 
   Kernels& k = builder();
   DeviceImage<TrackData> track(k.device(), size);
-  auto upload = [&](const std::vector<float3>& host) {
-    DeviceImage<float3> image(k.device(), size);
-    image.upload(host.data());
-    return image;
-  };
-  k.track(track, upload(f->vertex), upload(f->normal), upload(f->refVertex), upload(f->refNormal),
-          toMat4(f->pose), cameraMatrix(f->camera.k) * toMat4(f->pose.inverse()), 0.1f, 0.8f);
+  k.track(track, uploaded(k, f->vertex, size), uploaded(k, f->normal, size), uploaded(k, f->refVertex, size),
+          uploaded(k, f->refNormal, size), toMat4(f->pose), cameraMatrix(f->camera.k) * toMat4(f->pose.inverse()),
+          0.1f, 0.8f);
   f->track = track.download();
   return *f;
 }
@@ -141,13 +126,6 @@ const std::vector<short2>& sceneVolume(unsigned resolution) {
 }
 
 // ---- device inputs, uploaded once per backend and size ----
-
-template <class T>
-DeviceImage<T> uploaded(Kernels& k, const std::vector<T>& host, uint2 size) {
-  DeviceImage<T> image(k.device(), size);
-  image.upload(host.data());
-  return image;
-}
 
 // The scene volume in a backend's memory (read-only benchmarks share it).
 const DeviceVolume& deviceVolume(const std::string& backend, unsigned resolution) {

@@ -1,9 +1,7 @@
-// Comparisons the KinectFusion tests share (GoogleTest assertions).
+// Comparisons of KinectFusion reductions the kernel tests share (GoogleTest assertions).
 #pragma once
 
 #include <gtest/gtest.h>
-
-#include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,8 +9,9 @@
 #include <vector>
 
 #include "kfusion/kernels.h"
+#include "testing/compare.h"
 
-namespace slamperf::testinputs {
+namespace slamperf::kfusiontest {
 
 // The rows with |error| and |J|: their reduction is the `magnitudes` sameReduction takes.
 inline std::vector<kfusion::TrackData> absoluteRows(std::vector<kfusion::TrackData> rows) {
@@ -29,17 +28,14 @@ inline std::vector<kfusion::TrackData> absoluteRows(std::vector<kfusion::TrackDa
 // sum's rounding grows with its terms, not with a sum that cancels out.
 inline ::testing::AssertionResult sameReduction(const kfusion::Reduction& reference, const kfusion::Reduction& actual,
                                                 const std::string& backend, const kfusion::Reduction& magnitudes) {
-  std::string bad;
-  for (int i = 0; i < kfusion::kReductionSize; ++i) {
-    const bool count = i >= 28;
-    const double tolerance =
-        count ? 0 : 1e-5 * std::max(std::abs(double(reference[i])), 1.0) + 1e-6 * std::abs(double(magnitudes[i]));
-    if (!(std::abs(double(reference[i]) - double(actual[i])) <= tolerance))
-      bad += fmt::format("\n  [{}]: cpp {:.9g}, {} {:.9g} (tolerance {:.3g})", i, reference[i], backend,
-                         actual[i], tolerance);
-  }
-  if (bad.empty()) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "reductions differ:" << bad;
+  return testkit::withinTolerance(
+      reference, actual,
+      [&](size_t i) {
+        const bool count = i >= 28;
+        return count ? 0.0
+                     : 1e-5 * std::max(std::abs(double(reference[i])), 1.0) + 1e-6 * std::abs(double(magnitudes[i]));
+      },
+      backend);
 }
 
-}  // namespace slamperf::testinputs
+}  // namespace slamperf::kfusiontest

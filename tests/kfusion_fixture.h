@@ -1,15 +1,14 @@
-// What the KinectFusion kernel tests share: poisoned output images, bit-for-bit comparisons with
-// readable failure messages, and one realistic synthetic frame with every intermediate of the
-// reference pipeline (tests/test_kfusion_kernels.cpp against other backends,
-// tests/test_kfusion_cpu.cpp against the scalar functions of kfusion/math.h).
+// What the KinectFusion kernel tests share on top of testing/ (poisoned outputs, bit comparisons,
+// random and scene inputs): the set's buffers moved in and out of a backend, its TrackData in
+// failure messages, and one realistic synthetic frame with every intermediate of the reference
+// pipeline (tests/test_kfusion_kernels.cpp against other backends, tests/test_kfusion_cpu.cpp
+// against the scalar functions of kfusion/math.h).
 #pragma once
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdio>
-#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
@@ -18,45 +17,21 @@
 #include "kfusion/math.h"
 #include "kfusion/params.h"
 #include "kfusion/pipeline.h"
-#include "kfusion_test_inputs.h"
 #include "registry.h"
+#include "testing/compare.h"
+#include "testing/device_buffers.h"
+#include "testing/fixtures.h"
+#include "testing/kfusion_inputs.h"
 
 namespace slamperf::kfusion {
 
-using namespace slamperf::testinputs;  // NOLINT: the generators are the tests' vocabulary
-
-// Poison patterns: as float, 0xA5A5A5A5 is -2.9e-16 and 0x5A5A5A5A is 1.5e16; as uchar4 their
-// alpha is never 255; as TrackData::result they are no result code. No kernel writes them.
-constexpr uint8_t kReferencePoison = 0xA5;
-constexpr uint8_t kBackendPoison = 0x5A;
-
-inline ParamSet defaultParams() {
-  std::vector<ParamSpec> specs = paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
-  return ParamSet(specs);
-}
+using namespace slamperf::kfusiontest;  // NOLINT: the generators and comparisons are the tests' vocabulary
 
 inline std::unique_ptr<Kernels> makeKernels(const std::string& backend) {
   return makeKFusionKernels(backend, defaultParams());
 }
 
-// ---- moving data in and out of a backend ----
-
-template <class T>
-inline DeviceImage<T> uploaded(Kernels& kernels, const std::vector<T>& host, uint2 size) {
-  DeviceImage<T> image(kernels.device(), size);
-  EXPECT_EQ(host.size(), image.count());
-  image.upload(host.data());
-  return image;
-}
-
-template <class T>
-inline DeviceImage<T> poisoned(Kernels& kernels, uint2 size, uint8_t poison) {
-  DeviceImage<T> image(kernels.device(), size);
-  const std::vector<unsigned char> bytes(sizeof(T) * image.count(), poison);
-  image.buffer().write(bytes.data());
-  return image;
-}
+// ---- volumes in and out of a backend ----
 
 inline DeviceVolume uploadedVolume(Kernels& kernels, const std::vector<short2>& voxels, VolumeGeometry geometry) {
   DeviceVolume volume(kernels.device(), geometry);
@@ -70,57 +45,11 @@ inline std::vector<short2> downloaded(const DeviceVolume& volume) {
   return voxels;
 }
 
-// ---- showing elements in failure messages ----
-
-inline uint32_t bitsOf(float v) {
-  uint32_t b;
-  std::memcpy(&b, &v, sizeof b);
-  return b;
-}
-inline std::string show(float v) { return fmt::format("{:.9g} [{:08x}]", v, bitsOf(v)); }
-inline std::string show(uint16_t v) { return std::to_string(v); }
-inline std::string show(float3 v) { return fmt::format("({}, {}, {})", show(v.x), show(v.y), show(v.z)); }
-inline std::string show(uchar4 v) { return fmt::format("rgba({}, {}, {}, {})", v.x, v.y, v.z, v.w); }
-inline std::string show(short2 v) { return fmt::format("(tsdf {}, weight {})", v.x, v.y); }
+// An ICP row in failure messages (testing/compare.h's sameBits finds it by argument-dependent lookup).
 inline std::string show(const TrackData& t) {
-  return fmt::format("result {} error {} J ({} {} {} {} {} {})", t.result, show(t.error), t.J[0], t.J[1],
+  return fmt::format("result {} error {} J ({} {} {} {} {} {})", t.result, testkit::show(t.error), t.J[0], t.J[1],
                      t.J[2], t.J[3], t.J[4], t.J[5]);
 }
-
-template <class T>
-inline bool isPoison(const T& value, uint8_t poison) {
-  const auto* bytes = reinterpret_cast<const unsigned char*>(&value);
-  return std::all_of(bytes, bytes + sizeof(T), [&](unsigned char b) { return b == poison; });
-}
-
-// Bitwise equality of two outputs; with poisons, also that neither side left an element unwritten.
-// `width` (and for volumes `height`) turn indices into (x, y) or (x, y, z) in the message.
-template <class T>
-inline ::testing::AssertionResult sameBits(const std::vector<T>& reference, const std::vector<T>& actual,
-                                    unsigned width, const std::string& backend, bool poisoned,
-                                    unsigned height = 0) {
-  auto where = [&](size_t i) {
-    return height == 0 ? fmt::format("({}, {})", i % width, i / width)
-                       : fmt::format("({}, {}, {})", i % width, i / width % height, i / width / height);
-  };
-  if (reference.size() != actual.size())
-    return ::testing::AssertionFailure() << "sizes differ: " << reference.size() << " vs " << actual.size();
-  size_t differing = 0, unwrittenReference = 0, unwrittenBackend = 0;
-  std::string examples;
-  for (size_t i = 0; i < reference.size(); ++i) {
-    if (poisoned && isPoison(reference[i], kReferencePoison)) ++unwrittenReference;
-    if (poisoned && isPoison(actual[i], kBackendPoison)) ++unwrittenBackend;
-    if (std::memcmp(&reference[i], &actual[i], sizeof(T)) != 0 && differing++ < 6)
-      examples +=
-          fmt::format("\n  {}: cpp {} | {} {}", where(i), show(reference[i]), backend, show(actual[i]));
-  }
-  if (differing == 0 && unwrittenReference == 0 && unwrittenBackend == 0)
-    return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure()
-         << differing << " of " << reference.size() << " elements differ; unwritten: " << unwrittenReference
-         << " by cpp, " << unwrittenBackend << " by " << backend << examples;
-}
-
 
 // ---- shared test data ----
 
@@ -216,13 +145,6 @@ inline const SyntheticFrame& syntheticFrame() {
     return f;
   }();
   return frame;
-}
-
-// Prints the seed of a failed randomised test, so the run can be replayed.
-inline void reportSeedOnFailure(uint64_t seed) {
-  if (::testing::Test::HasFailure())
-    std::printf("[  SEED    ] %llu (replay with SLAMPERF_TEST_SEED=%llu)\n", (unsigned long long)seed,
-                (unsigned long long)seed);
 }
 
 // A random scene's analytic TSDF in a non-cubic volume, and a camera outside it looking in.

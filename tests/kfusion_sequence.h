@@ -16,6 +16,7 @@
 #include "kfusion/params.h"
 #include "kfusion/pipeline.h"
 #include "registry.h"
+#include "testing/kfusion_inputs.h"
 #include "trajectory.h"
 
 namespace slamperf::kfusiontest {
@@ -38,9 +39,7 @@ inline SequenceResult runSequence(const std::string& backend, const std::string&
                                   const Overrides& overrides,
                                   size_t maxFrames = std::numeric_limits<size_t>::max(),
                                   TimingMode timing = TimingMode::events) {
-  std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& spec : backendParamSpecs()) specs.push_back(spec);
-  ParamSet params(specs);
+  ParamSet params = defaultParams();
   for (const auto& [key, value] : overrides) params.set(key, value, "test");
   const auto data = openRgbdDataset(dataset);
   const auto kernels = makeKFusionKernels(backend, params);
@@ -65,18 +64,6 @@ inline SequenceResult runSequence(const std::string& backend, const std::string&
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() /
         double(result.frames);
   return result;
-}
-
-// Whether listBackends() has `backend` available; `why` gets its status detail (the device, or
-// the reason it is unavailable), or "unknown backend".
-inline bool available(const std::string& backend, std::string& why) {
-  for (const BackendStatus& b : listBackends())
-    if (b.name == backend) {
-      why = b.detail;
-      return b.available;
-    }
-  why = "unknown backend";
-  return false;
 }
 
 }  // namespace slamperf::kfusiontest

@@ -34,14 +34,15 @@
 #include "kfusion_expect.h"
 #include "kfusion_reference_solve.h"
 #include "kfusion_sequence.h"
-#include "kfusion_test_inputs.h"
 #include "metrics.h"
 #include "registry.h"
+#include "testing/device_buffers.h"
+#include "testing/kfusion_inputs.h"
 
 namespace slamperf {
 namespace {
 
-using namespace slamperf::testinputs;  // NOLINT: the generators are this file's vocabulary
+using namespace slamperf::kfusiontest;  // NOLINT: the generators are this file's vocabulary
 using kfusiontest::Overrides;
 using kfusiontest::runSequence;
 using kfusiontest::SequenceResult;
@@ -55,21 +56,8 @@ using kfusion::TrackData;
     if (!cudaStatus_.available) GTEST_SKIP() << cudaStatus_.detail; \
   } while (0)
 
-ParamSet allParams() {
-  std::vector<ParamSpec> specs = kfusion::paramSpecs();
-  for (const ParamSpec& s : backendParamSpecs()) specs.push_back(s);
-  return ParamSet(specs);
-}
-
 std::unique_ptr<Kernels> cudaKernels(bool fused = false, cuda::IcpMode icp = cuda::Options{}.icp) {
   return cuda::makeKFusionKernels({"", fused, icp});
-}
-
-template <class T>
-DeviceImage<T> uploaded(Kernels& k, const std::vector<T>& host, uint2 size) {
-  DeviceImage<T> image(k.device(), size);
-  image.upload(host.data());
-  return image;
 }
 
 double largestDifference(const std::array<double, 16>& a, const Eigen::Isometry3d& b) {
@@ -107,7 +95,7 @@ TEST(CudaDevices, WithoutADeviceAskingForTheBackendSaysWhy) {
   const BackendStatus s = cuda::status();
   if (s.available) GTEST_SKIP() << "there is a CUDA device: " << s.detail;
   try {
-    makeKFusionKernels("cuda", allParams());
+    makeKFusionKernels("cuda", defaultParams());
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no CUDA device"), std::string::npos) << e.what();
@@ -126,7 +114,7 @@ TEST(CudaDevices, SelectsByIndexAndByNameSubstring) {
   for (char& c : part) c = char(std::tolower(static_cast<unsigned char>(c)));
   EXPECT_EQ(cuda::makeKFusionKernels({part, false})->device().info().name, info.name) << part;
   // The registry passes the `device` parameter through.
-  ParamSet params = allParams();
+  ParamSet params = defaultParams();
   params.set("device", "0");
   EXPECT_EQ(makeKFusionKernels("cuda", params)->device().info().name, info.name);
 }
@@ -170,7 +158,7 @@ TEST(CudaBuffers, RoundTripKeepsEveryByte) {
 TEST(CudaBuffers, ImagesOfAnotherBackendAreRefused) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const auto cpp = makeKFusionKernels("cpp", allParams());
+  const auto cpp = makeKFusionKernels("cpp", defaultParams());
   const DeviceImage<float> hostImage(cpp->device(), {8, 8});
   DeviceImage<float3> out(k->device(), {8, 8});
   try {
@@ -243,7 +231,7 @@ TEST(CudaKernels, AcquireGivesTheFrameInAnyNumberOfChunks) {
 TEST(CudaKernels, ReductionIsTheSameEveryRunAndMatchesCppOnLargeImages) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const auto cpp = makeKFusionKernels("cpp", allParams());
+  const auto cpp = makeKFusionKernels("cpp", defaultParams());
   const uint64_t seed = testSeed();
   Rng rng(seed);
   // 1.1 M rows: more than the 1024 blocks of 256 threads reach at 4 rows each, so threads loop.
@@ -329,7 +317,7 @@ void expectModeChoices(const ParamSet& params, const char* key, const char* cons
 }
 
 TEST(CudaModes, TheParametersOfferTheEnumsModesWithTheOptionsDefaults) {
-  const ParamSet params = allParams();
+  const ParamSet params = defaultParams();
   expectModeChoices(params, "cuda.icp", cuda::kIcpModeNames, int(cuda::Options{}.icp));
   expectModeChoices(params, "cuda.integrate", cuda::kIntegrateModeNames, int(cuda::Options{}.integrate));
   EXPECT_EQ(params.choice("cuda.icp"), "persistent");
@@ -350,7 +338,7 @@ size_t voxelsApart(const std::vector<short2>& a, const std::vector<short2>& b, s
 void expectSweepMatchesCppAndCulled(const kfusion::VolumeGeometry& g, const std::vector<short2>& start,
                                     const Camera& camera, const std::vector<std::vector<float>>& depths,
                                     const std::vector<Eigen::Isometry3d>& poses, float mu, float maxWeight) {
-  const auto cpp = makeKFusionKernels("cpp", allParams()), culled = cudaKernels(),
+  const auto cpp = makeKFusionKernels("cpp", defaultParams()), culled = cudaKernels(),
              sweep = cuda::makeKFusionKernels({"", false, cuda::Options{}.icp, cuda::IntegrateMode::sweep});
   Kernels* kernels[3] = {cpp.get(), culled.get(), sweep.get()};
   const char* names[3] = {"cpp", "cuda culled", "cuda sweep"};
@@ -565,7 +553,7 @@ struct TrackingProblem {
   Eigen::Isometry3d initialPose = Eigen::Isometry3d::Identity();
 
   explicit TrackingProblem(std::unique_ptr<Kernels> k) : kernels(std::move(k)) {
-    ParamSet p = allParams();
+    ParamSet p = defaultParams();
     p.set("compute_size_ratio", "2");
     params = kfusion::fromParams(p);
     const auto data = openRgbdDataset("synthetic:room,noise=kinect,frames=4");
@@ -737,7 +725,7 @@ TEST(CudaPipeline, ShortRunMatchesCppInEveryIcpAndTimingMode) {
 // trips to and from the device.
 TEST(CudaPipeline, DeviceIcpTimesEveryLaunch) {
   SKIP_WITHOUT_CUDA_DEVICE();
-  ParamSet params = allParams();
+  ParamSet params = defaultParams();
   params.set("compute_size_ratio", "2");
   params.set("volume.resolution", "128");
   for (const bool sync : {false, true})

@@ -18,6 +18,7 @@
 #include "dataset_test_files.h"
 #include "datasets/dataset.h"
 #include "image_io.h"
+#include "testing/data.h"
 
 namespace slamperf {
 namespace {
@@ -645,13 +646,8 @@ TEST(RawDataset, AbsurdSizesAreAnError) {
 
 // ---- real data ---------------------------------------------------------------------------------
 
-std::string realDataRoot() {
-  if (const char* env = std::getenv("SLAMPERF_DATA"); env && *env) return env;
-  return std::string(SLAMPERF_SOURCE_DIR) + "/../shared/data";
-}
-
 TEST(RealData, TumFr1RpyFirstFrames) {
-  const std::string directory = realDataRoot() + "/tum/fr1_rpy_250";
+  const std::string directory = testkit::dataFolder() + "/tum/fr1_rpy_250";
   if (!fs::exists(directory + "/depth.txt")) {
     GTEST_SKIP()
         << "real data absent: " << directory

@@ -37,15 +37,13 @@ namespace {
 
 std::vector<std::string> cpuBackends() { return {"cpp", "openmp"}; }
 
-class KFusionCpuLoops : public ::testing::TestWithParam<std::string> {
+class KFusionCpuLoops : public Seeded<BackendTest> {
  protected:
   void SetUp() override {
-    for (const BackendStatus& b : listBackends())
-      if (b.name == GetParam() && !b.available) GTEST_SKIP() << "backend " << b.name << ": " << b.detail;
+    BackendTest::SetUp();
+    if (IsSkipped()) return;
     kernels_ = makeKernels(GetParam());
-    rng_.seed(seed_);
   }
-  void TearDown() override { reportSeedOnFailure(seed_); }
 
   // The scalar reference `pixel(x, y)` over a w x h image.
   template <class T, class Pixel>
@@ -58,12 +56,10 @@ class KFusionCpuLoops : public ::testing::TestWithParam<std::string> {
 
   template <class T>
   ::testing::AssertionResult sameAsScalar(const std::vector<T>& scalar, const DeviceImage<T>& actual) {
-    return sameBits(scalar, actual.download(), actual.size().x, GetParam(), false);
+    return sameBits(scalar, actual.download(), actual.size().x, GetParam(), false, 0, "scalar");
   }
 
   std::unique_ptr<Kernels> kernels_;
-  uint64_t seed_ = testSeed();
-  Rng rng_;
 };
 
 TEST_P(KFusionCpuLoops, BilateralFilterIsBilateralPixel) {
@@ -111,8 +107,7 @@ TEST_P(KFusionCpuLoops, ReduceIsChunkedAccumulateTrack) {
     SCOPED_TRACE(fmt::format("{}x{}", size.x, size.y));
     const Reduction scalar = chunkedAccumulateTrack(rows, size);
     const Reduction actual = kernels_->reduce(uploaded(*kernels_, rows, size), size);
-    for (int i = 0; i < kReductionSize; ++i)
-      EXPECT_EQ(bitsOf(scalar[i]), bitsOf(actual[i])) << "[" << i << "]: " << show(scalar[i]) << " vs " << show(actual[i]);
+    EXPECT_TRUE(sameBits(scalar, actual, 0, GetParam(), false, 0, "scalar"));
   };
   compare(syntheticFrame().track, syntheticFrame().camera.size);
   compare(randomTrackData(rng_, {160, 120}, 0.6, true), {160, 120});
@@ -156,7 +151,7 @@ TEST_P(KFusionCpuLoops, IntegrateIsTsdfUpdatedOfEveryVoxel) {
 
   DeviceVolume volume = uploadedVolume(*kernels_, v.voxels, v.geometry);
   kernels_->integrate(volume, uploaded(*kernels_, depth, camera.size), invTrack, K, v.mu, maxWeight);
-  EXPECT_TRUE(sameBits(scalar, downloaded(volume), view.size.x, GetParam(), false, view.size.y));
+  EXPECT_TRUE(sameBits(scalar, downloaded(volume), view.size.x, GetParam(), false, view.size.y, "scalar"));
   const auto updated = std::count_if(scalar.begin(), scalar.end(), [](short2 voxel) { return voxel.y > 0; });
   EXPECT_GT(updated, long(scalar.size() / 20)) << "the integration should reach much of the volume";
 }
@@ -206,8 +201,7 @@ TEST_P(KFusionCpuLoops, RaycastAndRenderVolumeAreRaycastPixel) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, KFusionCpuLoops, ::testing::ValuesIn(cpuBackends()),
-                         [](const auto& info) { return info.param; });
+INSTANTIATE_TEST_SUITE_P(Backends, KFusionCpuLoops, ::testing::ValuesIn(cpuBackends()), backendName);
 
 // ================================================================================================
 // No denormal operand or result in any lane of the serial backend's kernels.
@@ -230,13 +224,9 @@ template <class Kernel>
                                        << (raised & kMxcsrUnderflow ? " underflow" : "");
 }
 
-class KFusionCpuDenormals : public ::testing::Test {
+class KFusionCpuDenormals : public SeededTest {
  protected:
-  void SetUp() override { rng_.seed(seed_); }
-  void TearDown() override { reportSeedOnFailure(seed_); }
   std::unique_ptr<Kernels> k_ = makeKernels("cpp");
-  uint64_t seed_ = testSeed();
-  Rng rng_;
 };
 
 TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnTheSyntheticFrame) {

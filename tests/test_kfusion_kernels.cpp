@@ -5,7 +5,7 @@
 // Backends are driven only through the Kernels interface: inputs go in with upload(), outputs
 // come back with download(). Output images are filled with a poison byte pattern before each
 // kernel (a different one per backend, neither a value any kernel writes), so an element a
-// kernel forgets to write shows up as poison and as a difference (kfusion_fixture.h).
+// kernel forgets to write shows up as poison and as a difference (testing/compare.h).
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -26,7 +26,6 @@
 #include "kfusion_expect.h"
 #include "kfusion_fixture.h"
 #include "kfusion_reference_solve.h"
-#include "kfusion_test_inputs.h"
 #include "registry.h"
 
 namespace slamperf::kfusion {
@@ -36,23 +35,14 @@ namespace {
 // Every kernel on backend X against cpp.
 // ================================================================================================
 
-std::vector<std::string> backendsUnderTest() {
-  std::vector<std::string> names;
-  for (const BackendStatus& b : listBackends())
-    if (b.name != "cpp") names.push_back(b.name);
-  return names;
-}
-
-class KFusionBackendTest : public ::testing::TestWithParam<std::string> {
+class KFusionBackendTest : public Seeded<BackendTest> {
  protected:
   void SetUp() override {
-    for (const BackendStatus& b : listBackends())
-      if (b.name == GetParam() && !b.available) GTEST_SKIP() << "backend " << b.name << ": " << b.detail;
+    BackendTest::SetUp();
+    if (IsSkipped()) return;
     reference_ = makeKernels("cpp");
     backend_ = makeKernels(GetParam());
-    rng_.seed(seed_);
   }
-  void TearDown() override { reportSeedOnFailure(seed_); }
 
   // Runs one kernel on both backends into poisoned output images of `size`; expects the same
   // bits and every element written. run(kernels, out) uploads its own inputs. Returns cpp's output.
@@ -90,8 +80,6 @@ class KFusionBackendTest : public ::testing::TestWithParam<std::string> {
   }
 
   std::unique_ptr<Kernels> reference_, backend_;
-  uint64_t seed_ = testSeed();
-  Rng rng_;
 };
 
 TEST_P(KFusionBackendTest, Acquire) {
@@ -317,9 +305,7 @@ TEST_P(KFusionBackendTest, InitVolumeAndIntegrate) {
     DeviceVolume volume[2];
     for (int i = 0; i < 2; ++i) {
       volume[i] = DeviceVolume(kernels[i]->device(), g);
-      const std::vector<unsigned char> bytes(volume[i].buffer().bytes(),
-                                             i == 0 ? kReferencePoison : kBackendPoison);
-      volume[i].buffer().write(bytes.data());
+      fill(volume[i].buffer(), i == 0 ? kReferencePoison : kBackendPoison);
       kernels[i]->initVolume(volume[i]);
     }
     const std::vector<short2> empty = downloaded(volume[0]);
@@ -442,8 +428,7 @@ TEST_P(KFusionBackendTest, RenderVolume) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, KFusionBackendTest, ::testing::ValuesIn(backendsUnderTest()),
-                         [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
+INSTANTIATE_TEST_SUITE_P(Backends, KFusionBackendTest, ::testing::ValuesIn(backendNames("cpp")), backendName);
 GTEST_ALLOW_UNINSTANTIATED_PARAMETERIZED_TEST(KFusionBackendTest);
 
 // ================================================================================================
@@ -845,13 +830,7 @@ TEST_F(KFusionReference, RenderColours) {
 
 using Twist = Eigen::Matrix<double, 6, 1>;
 
-class KFusionSolve : public ::testing::Test {
- protected:
-  void TearDown() override { reportSeedOnFailure(seed_); }
-  uint64_t seed_ = testSeed();
-  Rng rng_{seed_};
-};
-
+class KFusionSolve : public SeededTest {};
 
 Twist randomTwist(Rng& rng, double scale) {
   Twist t;

@@ -1,7 +1,6 @@
 // KinectFusion end to end, on every available backend: the pipeline driven frame by frame over a
 // dataset, its trajectory scored against ground truth, and each backend against the cpp reference.
 #include <algorithm>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -10,21 +9,17 @@
 
 #include "kfusion_sequence.h"
 #include "metrics.h"
-#include "registry.h"
+#include "testing/backends.h"
+#include "testing/data.h"
+#include "testing/fixtures.h"
 
 namespace slamperf {
 namespace {
 
-using kfusiontest::available;
 using kfusiontest::Overrides;
 using kfusiontest::runSequence;
 using kfusiontest::SequenceResult;
-
-std::vector<std::string> allBackends() {
-  std::vector<std::string> names;
-  for (const auto& b : listBackends()) names.push_back(b.name);
-  return names;
-}
+using testkit::BackendTest;
 
 // Quarter-size frames and a 128^3 volume keep the 100-frame runs quick, also under the sanitizers.
 const Overrides kSyntheticSettings = {{"volume.resolution", "128"}, {"integration_rate", "1"}};
@@ -35,11 +30,9 @@ const SequenceResult& cppSyntheticRun() {
   return run;
 }
 
-class KFusionEndToEnd : public ::testing::TestWithParam<std::string> {};
+class KFusionEndToEnd : public BackendTest {};
 
 TEST_P(KFusionEndToEnd, SyntheticRoomTracksEveryFrameWithinTwoCentimetres) {
-  std::string why;
-  if (!available(GetParam(), why)) GTEST_SKIP() << GetParam() << ": " << why;
   const SequenceResult run =
       GetParam() == "cpp" ? cppSyntheticRun() : runSequence(GetParam(), kSyntheticRoom, kSyntheticSettings, 100);
   ASSERT_EQ(run.frames, 100u);
@@ -66,23 +59,17 @@ TEST_P(KFusionEndToEnd, SyntheticRoomTracksEveryFrameWithinTwoCentimetres) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, KFusionEndToEnd, ::testing::ValuesIn(allBackends()),
-                         [](const auto& info) { return info.param; });
-
-std::string dataFolder() {
-  if (const char* env = std::getenv("SLAMPERF_DATA")) return env;
-  return std::string(SLAMPERF_SOURCE_DIR) + "/../shared/data";
-}
+INSTANTIATE_TEST_SUITE_P(Backends, KFusionEndToEnd, ::testing::ValuesIn(testkit::backendNames()),
+                         testkit::backendName);
 
 // Real data: the first 50 frames of TUM fr1_rpy at SLAMBench's benchmark settings. Measured on
 // 2026-12-12: ATE rmse 5.4 cm, 40 of 50 frames tracked (the fast roll near frames 40-50 loses
 // track; over all 250 frames the rmse is 3.7 cm). The bounds leave room for rounding only.
 TEST(KFusionRealData, TumFr1RpyFirst50FramesWithinBound) {
-  const std::string sequence = dataFolder() + "/tum/fr1_rpy_250";
+  const std::string sequence = testkit::dataFolder() + "/tum/fr1_rpy_250";
   if (!std::filesystem::exists(sequence + "/depth.txt"))
     GTEST_SKIP() << "real data absent: " << sequence << " (set SLAMPERF_DATA to the shared data folder)";
-  std::string why;
-  const std::string backend = available("openmp", why) ? "openmp" : "cpp";
+  const std::string backend = testkit::unavailableReason("openmp") ? "cpp" : "openmp";
   const SequenceResult run = runSequence(backend, "tum:" + sequence,
                                          {{"compute_size_ratio", "2"},
                                           {"volume.size", "4.8"},

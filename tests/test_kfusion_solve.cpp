@@ -14,12 +14,12 @@
 #include "kfusion/pipeline.h"
 #include "kfusion/solve.h"
 #include "kfusion_reference_solve.h"
-#include "kfusion_test_inputs.h"
+#include "testing/kfusion_inputs.h"
 
 namespace slamperf::kfusion {
 namespace {
 
-using namespace slamperf::testinputs;  // NOLINT: the generators
+using namespace slamperf::kfusiontest;  // NOLINT: the generators
 using Twist = Eigen::Matrix<double, 6, 1>;
 
 struct Update {
