@@ -82,26 +82,39 @@ template <class Elements>
   return failure << examples;
 }
 
-// Float elements close to the reference: |reference[i] - actual[i]| <= tolerance(i) (a callable
-// of the index, giving a double), a NaN close to nothing.
-template <class Floats, class Tolerance>
-::testing::AssertionResult withinTolerance(const Floats& reference, const Floats& actual, Tolerance&& tolerance,
-                                           const std::string& backend, const std::string& referenceName = "cpp") {
+// Each element that miss(i) says is too far (a non-empty description of how far) counted, the
+// first ones listed with both sides' values: the failure of the closeness comparisons below.
+template <class Floats, class Miss>
+::testing::AssertionResult everyElementClose(const Floats& reference, const Floats& actual, const std::string& backend,
+                                             const std::string& referenceName, const std::string& tooFar, Miss&& miss) {
   if (reference.size() != actual.size())
     return ::testing::AssertionFailure() << "sizes differ: " << reference.size() << " vs " << actual.size();
   constexpr size_t kShown = 12;
   size_t far = 0;
   std::string examples;
   for (size_t i = 0; i < reference.size(); ++i) {
-    const double difference = std::abs(double(reference[i]) - double(actual[i])), allowed = tolerance(i);
-    if (!(difference <= allowed) && far++ < kShown)
-      examples += fmt::format("\n  [{}]: {} {} | {} {} (difference {:.3g}, tolerance {:.3g}, {} ulp)", i,
-                              referenceName, show(reference[i]), backend, show(actual[i]), difference, allowed,
-                              ulpDistance(reference[i], actual[i]));
+    const std::string how = miss(i);
+    if (!how.empty() && far++ < kShown)
+      examples += fmt::format("\n  [{}]: {} {} | {} {} ({})", i, referenceName, show(reference[i]), backend,
+                              show(actual[i]), how);
   }
   if (far == 0) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << far << " of " << reference.size()
-                                       << " elements differ by more than their tolerance" << examples;
+  return ::testing::AssertionFailure() << far << " of " << reference.size() << " elements " << tooFar << examples;
+}
+
+// Float elements close to the reference: |reference[i] - actual[i]| <= tolerance(i) (a callable
+// of the index, giving a double), a NaN close to nothing.
+template <class Floats, class Tolerance>
+::testing::AssertionResult withinTolerance(const Floats& reference, const Floats& actual, Tolerance&& tolerance,
+                                           const std::string& backend, const std::string& referenceName = "cpp") {
+  return everyElementClose(reference, actual, backend, referenceName, "differ by more than their tolerance",
+                           [&](size_t i) {
+                             const double difference = std::abs(double(reference[i]) - double(actual[i]));
+                             const double allowed = tolerance(i);
+                             if (difference <= allowed) return std::string();
+                             return fmt::format("difference {:.3g}, tolerance {:.3g}, {} ulp", difference, allowed,
+                                                ulpDistance(reference[i], actual[i]));
+                           });
 }
 
 // Within relative * |reference| + absolute of the reference, element for element.
@@ -118,20 +131,11 @@ template <class Floats>
 template <class Floats>
 ::testing::AssertionResult withinUlps(const Floats& reference, const Floats& actual, uint64_t maxUlps,
                                       const std::string& backend, const std::string& referenceName = "cpp") {
-  if (reference.size() != actual.size())
-    return ::testing::AssertionFailure() << "sizes differ: " << reference.size() << " vs " << actual.size();
-  constexpr size_t kShown = 12;
-  size_t far = 0;
-  std::string examples;
-  for (size_t i = 0; i < reference.size(); ++i) {
-    const uint64_t ulps = ulpDistance(reference[i], actual[i]);
-    if (ulps > maxUlps && far++ < kShown)
-      examples += fmt::format("\n  [{}]: {} {} | {} {} ({} ulp)", i, referenceName, show(reference[i]), backend,
-                              show(actual[i]), ulps);
-  }
-  if (far == 0) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << far << " of " << reference.size() << " elements are more than "
-                                       << maxUlps << " ulp apart" << examples;
+  return everyElementClose(reference, actual, backend, referenceName, fmt::format("are more than {} ulp apart", maxUlps),
+                           [&](size_t i) {
+                             const uint64_t ulps = ulpDistance(reference[i], actual[i]);
+                             return ulps <= maxUlps ? std::string() : fmt::format("{} ulp", ulps);
+                           });
 }
 
 }  // namespace slamperf::testkit
