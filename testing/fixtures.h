@@ -43,7 +43,7 @@ class BackendTest : public ::testing::TestWithParam<std::string> {
   }
 };
 
-// Names the instances of a BackendTest by their backend: Backends/KFusionBackendTest.Track/opencl.
+// Names the instances of a BackendTest by their backend: Backends/<Suite>.<Test>/opencl.
 inline std::string backendName(const ::testing::TestParamInfo<std::string>& info) { return info.param; }
 
 }  // namespace slamperf::testkit
