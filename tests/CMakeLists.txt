@@ -5,7 +5,7 @@ if(NOT SLAMPERF_HAVE_OPENCV_RGBD)
   list(REMOVE_ITEM SLAMPERF_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_opencv_odometry.cpp)
 endif()
 add_executable(slamperf_tests ${SLAMPERF_TEST_SOURCES})
-target_link_libraries(slamperf_tests PRIVATE slamperf_harness GTest::gtest GTest::gtest_main)
+target_link_libraries(slamperf_tests PRIVATE slamperf_testing GTest::gtest GTest::gtest_main)
 target_compile_definitions(slamperf_tests PRIVATE SLAMPERF_BINARY="$<TARGET_FILE:slamperf>")
 add_dependencies(slamperf_tests slamperf)
 if(SLAMPERF_HAVE_OPENCV_RGBD)  # the peer program in bench/
