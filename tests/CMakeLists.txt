@@ -5,6 +5,12 @@ add_executable(slamperf_tests ${SLAMPERF_TEST_SOURCES})
 target_link_libraries(slamperf_tests PRIVATE slamperf_harness GTest::gtest GTest::gtest_main)
 target_compile_definitions(slamperf_tests PRIVATE SLAMPERF_BINARY="$<TARGET_FILE:slamperf>")
 add_dependencies(slamperf_tests slamperf)
+# cuda/reduce.cuh at other value counts than KinectFusion's, run on the device (test_cuda_reduce.cpp).
+if(TARGET slamperf_backend_cuda)
+  target_sources(slamperf_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cuda_reduce_probe.cu)
+  set_target_properties(slamperf_tests PROPERTIES CUDA_STANDARD 17 CUDA_STANDARD_REQUIRED ON
+                                                  CUDA_RUNTIME_LIBRARY Shared)
+endif()
 # Tests of what the timers measure run alone: on a GPU that other test processes share, the driver
 # time-slices the contexts, and an event on an idle stream is stamped when its context next runs
 # (a 2 ms host wait between two events once read 1.35 ms under ctest -j16).

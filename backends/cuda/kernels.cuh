@@ -10,6 +10,8 @@
 #include <numeric>
 
 #include "cuda/launch.h"
+#include "cuda/launcher.cuh"
+#include "cuda/reduce.cuh"
 #include "kfusion/math.h"
 #include "kfusion/solve.h"
 
@@ -46,16 +48,6 @@ constexpr int kSweepWarps = 8;
 constexpr int kSweepRows = 8;
 constexpr int kSweepChunk = 256;
 constexpr int kSweepStages = 4;
-
-dim3 gridFor(uint2 size, dim3 block) {
-  return dim3((size.x + block.x - 1) / block.x, (size.y + block.y - 1) / block.y);
-}
-
-__device__ __forceinline__ bool pixel(uint2 size, unsigned& x, unsigned& y) {
-  x = blockIdx.x * blockDim.x + threadIdx.x;
-  y = blockIdx.y * blockDim.y + threadIdx.y;
-  return x < size.x && y < size.y;
-}
 
 __device__ __forceinline__ Mat4 loadMat4(const float* m) {
   Mat4 r;
@@ -132,113 +124,35 @@ __global__ void trackKernel(ImageView<TrackData> out, ImageView<const float3> in
                                              distThreshold, normalThreshold));
 }
 
-// The reduction. Each thread sums its rows in double (accumulateTrack<double>), the block folds
-// its 256 x 32 sums to 32, and the last block to finish (found with a ticket counter) adds the
-// blocks' partial sums in block order. The order of every addition depends only on the image size,
-// so the result is the same on every run; double sums make it as good as exact, and then close to
-// the CPU's (float per row, double over rows) within the CPU's own rounding.
-
-// Folds 32 values held by each lane of a warp so that lane i ends with the warp's total of value i
-// in s[0]: 16 + 8 + 4 + 2 + 1 shuffles instead of 5 for each of the 32 values.
-template <int N>
-__device__ __forceinline__ void foldHalf(double* s, unsigned lane) {
-  const bool upper = (lane & N) != 0;
-#pragma unroll
-  for (int j = 0; j < N; ++j) {
-    const double send = upper ? s[j] : s[j + N];
-    const double keep = upper ? s[j + N] : s[j];
-    s[j] = keep + __shfl_xor_sync(0xffffffffu, send, N);
-  }
-}
+// The reduction (cuda/reduce.cuh). Each thread sums its rows in double (accumulateTrack<double>),
+// the block folds its 256 x 32 sums to 32, and the last block to finish (found with a ticket
+// counter) adds the blocks' partial sums in block order. The order of every addition depends only
+// on the image size, so the result is the same on every run; double sums make it as good as
+// exact, and then close to the CPU's (float per row, double over rows) within the CPU's own rounding.
 
 constexpr int kReduceWarps = kReduceThreads / 32;
-static_assert(kReductionSize == 32, "one reduction value per lane");
 
-// Folds each thread's sums to the block's: lane i of warp 0 returns the block's total of value i
-// (the other warps return 0). Every thread of the block must call it.
-template <int Warps>
-__device__ double blockSum(double (&sums)[kReductionSize], double (&warpTotals)[Warps][32]) {
-  const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32;
-  foldHalf<16>(sums, lane);
-  foldHalf<8>(sums, lane);
-  foldHalf<4>(sums, lane);
-  foldHalf<2>(sums, lane);
-  foldHalf<1>(sums, lane);
-  warpTotals[warp][lane] = sums[0];
-  __syncthreads();
-  double total = 0;
-  if (warp == 0)
-    for (int w = 0; w < Warps; ++w) total += warpTotals[w][lane];
-  return total;
-}
-
-// The blocks' partial sums (`blocks` of them, kReductionSize each) added in an order that depends
-// only on `blocks`: warp w adds blocks w, w + Warps, ...; warp 0 then the warps' sums. Lane i of
-// warp 0 returns total i. Every thread of the block must call it, after a barrier that follows the
-// last use of warpTotals; __ldcg reads the partials from L2, never from a stale L1 line.
-template <int Warps>
-__device__ double sumPartials(const double* partials, unsigned blocks, double (&warpTotals)[Warps][32]) {
-  const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32;
-  double sum = 0;
-  for (unsigned b = warp; b < blocks; b += Warps) sum += __ldcg(&partials[b * kReductionSize + lane]);
-  warpTotals[warp][lane] = sum;
-  __syncthreads();
-  double total = 0;
-  if (warp == 0)
-    for (int w = 0; w < Warps; ++w) total += warpTotals[w][lane];
-  return total;
-}
-
-// Reduces `sums` over the grid; returns true in the last block, where totals[] (shared) then holds
-// the grid's sums. Every thread of every block must call it.
-__device__ bool gridReduce(double (&sums)[kReductionSize], const ReduceScratch& scratch, double* totals) {
-  __shared__ double warpTotals[kReduceWarps][32];
-  __shared__ bool isLast;
-  const unsigned lane = threadIdx.x % 32, warp = threadIdx.x / 32;
-  const double blockTotal = blockSum(sums, warpTotals);
-  if (warp == 0) {
-    if (gridDim.x == 1) {
-      totals[lane] = blockTotal;
-    } else {
-      scratch.partials[blockIdx.x * kReductionSize + lane] = blockTotal;
-      __syncwarp();
-      unsigned ticket = 0;
-      if (lane == 0) {
-        __threadfence();  // release: the warp's partials before the ticket
-        ticket = atomicAdd(scratch.ticket, 1u);
-        __threadfence();  // acquire: the other blocks' partials after their tickets
-      }
-      ticket = __shfl_sync(0xffffffffu, ticket, 0);
-      if (lane == 0) isLast = ticket == gridDim.x - 1;
-    }
-  }
-  __syncthreads();
-  if (gridDim.x == 1) return true;
-  if (!isLast) return false;
-  const double total = sumPartials(scratch.partials, gridDim.x, warpTotals);
-  if (warp == 0) {
-    totals[lane] = total;
-    if (lane == 0) *scratch.ticket = 0;  // every other block has taken its ticket: ready for the next launch
-  }
-  __syncthreads();
-  return true;
-}
-
-// Rows read from a TrackData image: rows (x, y) with x < size.x, y < size.y.
+// Adds row i of a TrackData image's rows (x, y) with x < size.x, y < size.y to the sums.
 struct LoadedRows {
   ImageView<const TrackData> in;
   uint2 size;
   __device__ unsigned count() const { return size.x * size.y; }
-  __device__ TrackData operator()(unsigned i) const { return loadRow(&in(i % size.x, i / size.x)); }
+  __device__ void operator()(double (&sums)[kReductionSize], unsigned i) const {
+    kfusion::accumulateTrack(sums, loadRow(&in(i % size.x, i / size.x)));
+  }
 };
+
+// Reduces each thread's sums over the grid into totals (shared); true in the last block.
+__device__ bool gridSum(double (&sums)[kReductionSize], const ReduceScratch& scratch,
+                        double (&totals)[kReductionSize]) {
+  return gridReduce<kReduceWarps>(sums, scratch.partials, scratch.ticket, totals);
+}
 
 __global__ void __launch_bounds__(kReduceThreads) reduceKernel(LoadedRows rows, ReduceScratch scratch) {
   double sums[kReductionSize] = {};
-  const unsigned n = rows.count();
-  for (unsigned i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x)
-    kfusion::accumulateTrack(sums, rows(i));
+  accumulateGridStride(rows.count(), sums, rows);
   __shared__ double totals[kReductionSize];
-  if (gridReduce(sums, scratch, totals) && threadIdx.x < kReductionSize)
+  if (gridSum(sums, scratch, totals) && threadIdx.x < kReductionSize)
     scratch.result[threadIdx.x] = float(totals[threadIdx.x]);
 }
 
@@ -284,35 +198,35 @@ __global__ void __launch_bounds__(kReduceThreads)
     icpReduceSolveKernel(LoadedRows rows, int level, IcpDeviceState* state, ReduceScratch scratch) {
   if (levelDone(state, level)) return;
   double sums[kReductionSize] = {};
-  const unsigned n = rows.count();
-  for (unsigned i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x)
-    kfusion::accumulateTrack(sums, rows(i));
+  accumulateGridStride(rows.count(), sums, rows);
   __shared__ double totals[kReductionSize];
-  if (gridReduce(sums, scratch, totals) && threadIdx.x == 0) solveStep(totals, state, level);
+  if (gridSum(sums, scratch, totals) && threadIdx.x == 0) solveStep(totals, state, level);
 }
 
-// Tracks pixels first, first + stride, ... of the level's image: stores each row (for renderTrack)
-// and adds it to the thread's sums.
-__device__ __forceinline__ void trackAndAccumulate(const IcpTrackArgs& a, const Mat4& Ttrack, const Mat4& view,
-                                                   unsigned first, unsigned stride, double (&sums)[kReductionSize]) {
-  const unsigned width = a.out.size.x, n = a.out.size.x * a.out.size.y;
-  for (unsigned i = first; i < n; i += stride) {
-    const unsigned x = i % width, y = i / width;
+// Tracks pixel i of a level's image: stores its row (for renderTrack) and adds it to the sums.
+struct TrackedRows {
+  const IcpTrackArgs& a;
+  const Mat4& Ttrack;
+  const Mat4& view;
+  __device__ unsigned count() const { return a.out.size.x * a.out.size.y; }
+  __device__ void operator()(double (&sums)[kReductionSize], unsigned i) const {
+    const unsigned x = i % a.out.size.x, y = i / a.out.size.x;
     const TrackData row = kfusion::trackPixel(a.inVertex, a.inNormal, a.refVertex, a.refNormal, x, y, Ttrack,
                                               view, a.distThreshold, a.normalThreshold);
     storeRow(&a.out(x, y), row);
     kfusion::accumulateTrack(sums, row);
   }
-}
+};
 
 __global__ void __launch_bounds__(kReduceThreads)
     icpTrackReduceSolveKernel(IcpTrackArgs a, IcpDeviceState* state, ReduceScratch scratch) {
   if (levelDone(state, a.level)) return;
   double sums[kReductionSize] = {};
-  trackAndAccumulate(a, loadMat4(state->Ttrack), loadMat4(state->projectReference),
-                     blockIdx.x * blockDim.x + threadIdx.x, gridDim.x * blockDim.x, sums);
+  const Mat4 Ttrack = loadMat4(state->Ttrack), view = loadMat4(state->projectReference);
+  const TrackedRows rows{a, Ttrack, view};
+  accumulateGridStride(rows.count(), sums, rows);
   __shared__ double totals[kReductionSize];
-  if (gridReduce(sums, scratch, totals) && threadIdx.x == 0) solveStep(totals, state, a.level);
+  if (gridSum(sums, scratch, totals) && threadIdx.x == 0) solveStep(totals, state, a.level);
 }
 
 // The persistent ICP: a frame's every level and iteration in one cooperative launch, so no launch
@@ -325,7 +239,7 @@ __global__ void __launch_bounds__(kReduceThreads)
 // that is after every block has finished reading iteration k's.
 __global__ void __launch_bounds__(kIcpFrameThreads) icpFrameKernel(IcpFrameArgs f, IcpDeviceState* state) {
   constexpr int kWarps = kIcpFrameThreads / 32;
-  __shared__ double warpTotals[kWarps][32];
+  __shared__ double warpTotals[kWarps][kReductionSize];
   __shared__ double totals[kReductionSize];
   __shared__ IcpDeviceState s;  // this block's copy of the state
   const cg::grid_group grid = cg::this_grid();
@@ -337,14 +251,15 @@ __global__ void __launch_bounds__(kIcpFrameThreads) icpFrameKernel(IcpFrameArgs 
   for (int l = f.levels - 1; l >= 0; --l)
     for (int i = 0; i < f.iterations[l] && !s.converged[l]; ++i) {
       double sums[kReductionSize] = {};
-      trackAndAccumulate(f.level[l], loadMat4(s.Ttrack), view, blockIdx.x * blockDim.x + threadIdx.x,
-                         gridDim.x * blockDim.x, sums);
+      const Mat4 Ttrack = loadMat4(s.Ttrack);
+      const TrackedRows rows{f.level[l], Ttrack, view};
+      accumulateGridStride(rows.count(), sums, rows);
       double* partials = f.partials + size_t(half) * gridDim.x * kReductionSize;
-      const double blockTotal = blockSum(sums, warpTotals);
-      if (warp == 0) partials[blockIdx.x * kReductionSize + lane] = blockTotal;
+      const double blockTotal = blockReduce(sums, warpTotals);
+      if (warp == 0 && lane < kReductionSize) partials[blockIdx.x * kReductionSize + lane] = blockTotal;
       grid.sync();  // also a block barrier: warp 0 has read warpTotals
-      const double total = sumPartials(partials, gridDim.x, warpTotals);
-      if (warp == 0) totals[lane] = total;
+      const double total = combinePartials(partials, gridDim.x, warpTotals);
+      if (warp == 0 && lane < kReductionSize) totals[lane] = total;
       __syncthreads();
       if (threadIdx.x == 0) solveStep(totals, &s, l);
       __syncthreads();  // the pose and the level's convergence, for every thread
@@ -365,32 +280,25 @@ __global__ void initVolumeKernel(VolumeView v) {
     v.data[i] = kfusion::emptyVoxel();
 }
 
-// The deepest depth sample, for integrate's far clip (as the CPU loop computes it), by
-// gridReduce's ticket pattern: each block's maximum to the partials, the last block the maximum of
-// those. Depths are >= 0, so 0 is the identity.
+// Keeps the deepest of a depth image's samples. In double, as the reduction's partials are: the
+// maximum of floats is one of them, so it converts back exactly.
+struct DepthSamples {
+  const float* depth;
+  __device__ void operator()(double (&deepest)[1], unsigned i) const {
+    deepest[0] = fmax(deepest[0], double(depth[i]));
+  }
+};
+
+// The deepest depth sample, for integrate's far clip (as the CPU loop computes it): the grid's
+// maximum by gridReduce. Depths are >= 0, so every thread starts from 0 (also the result for an
+// image without readings); the maximum is the same whatever the order, NaN samples ignored.
 __global__ void __launch_bounds__(kReduceThreads) deepestDepthKernel(ImageView<const float> depth,
                                                                      ReduceScratch scratch) {
-  const unsigned n = depth.size.x * depth.size.y, lane = threadIdx.x % 32, warp = threadIdx.x / 32;
-  float deepest = 0;
-  for (unsigned i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x)
-    deepest = fmaxf(deepest, depth.data[i]);
-  for (int offset = 16; offset > 0; offset /= 2)
-    deepest = fmaxf(deepest, __shfl_xor_sync(0xffffffffu, deepest, offset));
-  __shared__ float warpDeepest[kReduceWarps];
-  if (lane == 0) warpDeepest[warp] = deepest;
-  __syncthreads();
-  if (threadIdx.x != 0) return;
-  for (int w = 1; w < kReduceWarps; ++w) deepest = fmaxf(deepest, warpDeepest[w]);
-  if (gridDim.x > 1) {
-    scratch.partials[blockIdx.x] = deepest;
-    __threadfence();  // release: the partial before the ticket
-    const bool isLast = atomicAdd(scratch.ticket, 1u) == gridDim.x - 1;
-    __threadfence();  // acquire: the other blocks' partials after their tickets
-    if (!isLast) return;
-    for (unsigned b = 0; b < gridDim.x; ++b) deepest = fmaxf(deepest, float(__ldcg(&scratch.partials[b])));
-    *scratch.ticket = 0;
-  }
-  *scratch.deepest = deepest;
+  double deepest[1] = {0.0};
+  accumulateGridStride(depth.size.x * depth.size.y, deepest, DepthSamples{depth.data});
+  __shared__ double total[1];
+  if (gridReduce<kReduceWarps>(deepest, scratch.partials, scratch.ticket, total, Max{}) && threadIdx.x == 0)
+    *scratch.deepest = float(total[0]);
 }
 
 // As the CPU loop: a row's voxel positions are voxelRow(y, z).base + x * xStep, and only the part
@@ -559,60 +467,40 @@ __global__ void renderVolumeKernel(ImageView<uchar4> out, VolumeView v, Mat4 vie
 
 // ---- launchers -------------------------------------------------------------------------------------
 
-bool empty(uint2 size) { return size.x == 0 || size.y == 0; }
-
-cudaStream_t stream(rt::Stream s) { return static_cast<cudaStream_t>(s); }
-LaunchResult launched() { return int(cudaGetLastError()); }
-
 LaunchResult probe() {
   cudaFuncAttributes attributes;
   return int(cudaFuncGetAttributes(&attributes, mm2metersKernel));
 }
 
 LaunchResult launchMm2meters(rt::Stream s, ImageView<float> out, ImageView<const uint16_t> in, int ratio) {
-  if (empty(out.size)) return 0;
-  mm2metersKernel<<<gridFor(out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(out, in, ratio);
-  return launched();
+  return launchOverImage(s, out.size, kImageBlock, mm2metersKernel, out, in, ratio);
 }
 
 LaunchResult launchBilateralFilter(rt::Stream s, ImageView<float> out, ImageView<const float> in,
                                    const BilateralTaps& taps, float eDelta, int radius) {
-  if (empty(out.size)) return 0;
-  bilateralFilterKernel<<<gridFor(out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(out, in, taps, eDelta,
-                                                                                       radius);
-  return launched();
+  return launchOverImage(s, out.size, kImageBlock, bilateralFilterKernel, out, in, taps, eDelta, radius);
 }
 
 LaunchResult launchHalfSample(rt::Stream s, ImageView<float> out, ImageView<const float> in, float eDelta,
                               int radius) {
-  if (empty(out.size)) return 0;
-  halfSampleKernel<<<gridFor(out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(out, in, eDelta, radius);
-  return launched();
+  return launchOverImage(s, out.size, kImageBlock, halfSampleKernel, out, in, eDelta, radius);
 }
 
 LaunchResult launchDepth2vertex(rt::Stream s, ImageView<float3> vertex, ImageView<const float> depth,
                                 const Matrix4& invK) {
-  if (empty(vertex.size)) return 0;
-  depth2vertexKernel<<<gridFor(vertex.size, kImageBlock), kImageBlock, 0, stream(s)>>>(vertex, depth,
-                                                                                       toMat4(invK));
-  return launched();
+  return launchOverImage(s, vertex.size, kImageBlock, depth2vertexKernel, vertex, depth, toMat4(invK));
 }
 
 LaunchResult launchVertex2normal(rt::Stream s, ImageView<float3> normal, ImageView<const float3> vertex) {
-  if (empty(normal.size)) return 0;
-  vertex2normalKernel<<<gridFor(normal.size, kImageBlock), kImageBlock, 0, stream(s)>>>(normal, vertex);
-  return launched();
+  return launchOverImage(s, normal.size, kImageBlock, vertex2normalKernel, normal, vertex);
 }
 
 LaunchResult launchTrack(rt::Stream s, ImageView<TrackData> out, ImageView<const float3> inVertex,
                          ImageView<const float3> inNormal, ImageView<const float3> refVertex,
                          ImageView<const float3> refNormal, const Matrix4& Ttrack, const Matrix4& view,
                          float distThreshold, float normalThreshold) {
-  if (empty(out.size)) return 0;
-  trackKernel<<<gridFor(out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(
-      out, inVertex, inNormal, refVertex, refNormal, toMat4(Ttrack), toMat4(view), distThreshold,
-      normalThreshold);
-  return launched();
+  return launchOverImage(s, out.size, kImageBlock, trackKernel, out, inVertex, inNormal, refVertex, refNormal,
+                         toMat4(Ttrack), toMat4(view), distThreshold, normalThreshold);
 }
 
 LaunchResult launchReduce(rt::Stream s, ImageView<const TrackData> in, uint2 size,
@@ -623,9 +511,7 @@ LaunchResult launchReduce(rt::Stream s, ImageView<const TrackData> in, uint2 siz
 }
 
 LaunchResult launchIcpTrack(rt::Stream s, const IcpTrackArgs& a, IcpDeviceState* state) {
-  if (empty(a.out.size)) return 0;
-  icpTrackKernel<<<gridFor(a.out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(a, state);
-  return launched();
+  return launchOverImage(s, a.out.size, kImageBlock, icpTrackKernel, a, state);
 }
 
 LaunchResult launchIcpReduceSolve(rt::Stream s, ImageView<const TrackData> in, int level,
@@ -696,7 +582,7 @@ LaunchResult launchIntegrate(rt::Stream s, VolumeView v, ImageView<const float> 
                              const ReduceScratch& scratch, bool everyVoxel) {
   const unsigned rows = v.size.y * v.size.z;
   // An empty image changes no voxel (and tsdfUpdated would read its one clamped sample, out of bounds).
-  if (rows == 0 || v.size.x == 0 || empty(depth.size)) return 0;
+  if (rows == 0 || v.size.x == 0 || isEmpty(depth.size)) return 0;
   deepestDepthKernel<<<reduceBlocks(depth.size.x * depth.size.y, 4), kReduceThreads, 0, stream(s)>>>(depth,
                                                                                                    scratch);
   if (const LaunchResult error = launched()) return error;
@@ -713,32 +599,21 @@ LaunchResult launchIntegrate(rt::Stream s, VolumeView v, ImageView<const float> 
 
 LaunchResult launchRaycast(rt::Stream s, ImageView<float3> vertex, ImageView<float3> normal, VolumeView v,
                            const Matrix4& view, const kfusion::RaycastParams& p) {
-  if (empty(vertex.size)) return 0;
-  raycastKernel<<<gridFor(vertex.size, kRayBlock), kRayBlock, 0, stream(s)>>>(vertex, normal, v, toMat4(view),
-                                                                              p);
-  return launched();
+  return launchOverImage(s, vertex.size, kRayBlock, raycastKernel, vertex, normal, v, toMat4(view), p);
 }
 
 LaunchResult launchRenderDepth(rt::Stream s, ImageView<uchar4> out, ImageView<const float> depth,
                                float nearPlane, float farPlane) {
-  if (empty(out.size)) return 0;
-  renderDepthKernel<<<gridFor(out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(out, depth, nearPlane,
-                                                                                   farPlane);
-  return launched();
+  return launchOverImage(s, out.size, kImageBlock, renderDepthKernel, out, depth, nearPlane, farPlane);
 }
 
 LaunchResult launchRenderTrack(rt::Stream s, ImageView<uchar4> out, ImageView<const TrackData> data) {
-  if (empty(out.size)) return 0;
-  renderTrackKernel<<<gridFor(out.size, kImageBlock), kImageBlock, 0, stream(s)>>>(out, data);
-  return launched();
+  return launchOverImage(s, out.size, kImageBlock, renderTrackKernel, out, data);
 }
 
 LaunchResult launchRenderVolume(rt::Stream s, ImageView<uchar4> out, VolumeView v, const Matrix4& view,
                                 const kfusion::RaycastParams& p, float3 light, float3 ambient) {
-  if (empty(out.size)) return 0;
-  renderVolumeKernel<<<gridFor(out.size, kRayBlock), kRayBlock, 0, stream(s)>>>(out, v, toMat4(view), p,
-                                                                                light, ambient);
-  return launched();
+  return launchOverImage(s, out.size, kRayBlock, renderVolumeKernel, out, v, toMat4(view), p, light, ambient);
 }
 
 }  // namespace
