@@ -36,9 +36,10 @@ class HostKernels : public Kernels {
   HostKernels(std::unique_ptr<Device> device, Loop loop) : device_(std::move(device)), loop_(loop) {}
   Device& device() override { return *device_; }
 
-  void acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) override { out.upload(hostDepthMm); }
+ protected:
+  void runAcquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) override { out.upload(hostDepthMm); }
 
-  void mm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) override {
+  void runMm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) override {
     auto o = hostView(out);
     auto i = hostView(in);
     loop_.forEach(o.size.y, [&](int y) {
@@ -49,8 +50,8 @@ class HostKernels : public Kernels {
   // Taps outer, pixels inner, so the inner loop runs along a row and vectorises; each pixel still
   // adds its taps in bilateralPixel's order, so the result is the same to the bit. Away from the
   // row's ends a tap's samples are contiguous (plain vector loads); only the ends clamp (gathers).
-  void bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in, const std::vector<float>& gaussian,
-                       float eDelta, int radius) override {
+  void runBilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in, const std::vector<float>& gaussian,
+                          float eDelta, int radius) override {
     auto o = hostView(out);
     auto i = hostView(in);
     const int w = int(o.size.x), h = int(o.size.y);
@@ -74,7 +75,7 @@ class HostKernels : public Kernels {
     });
   }
 
-  void halfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) override {
+  void runHalfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) override {
     auto o = hostView(out);
     auto i = hostView(in);
     loop_.forEach(o.size.y, [&](int y) {
@@ -82,7 +83,7 @@ class HostKernels : public Kernels {
     });
   }
 
-  void depth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) override {
+  void runDepth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) override {
     auto o = hostView(vertex);
     auto d = hostView(depth);
     loop_.forEach(o.size.y, [&](int y) {
@@ -90,7 +91,7 @@ class HostKernels : public Kernels {
     });
   }
 
-  void vertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) override {
+  void runVertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) override {
     auto o = hostView(normal);
     auto v = hostView(vertex);
     loop_.forEach(o.size.y, [&](int y) {
@@ -98,9 +99,9 @@ class HostKernels : public Kernels {
     });
   }
 
-  void track(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex, const DeviceImage<float3>& inNormal,
-             const DeviceImage<float3>& refVertex, const DeviceImage<float3>& refNormal, const Mat4& Ttrack,
-             const Mat4& view, float distThreshold, float normalThreshold) override {
+  void runTrack(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex, const DeviceImage<float3>& inNormal,
+                const DeviceImage<float3>& refVertex, const DeviceImage<float3>& refNormal, const Mat4& Ttrack,
+                const Mat4& view, float distThreshold, float normalThreshold) override {
     auto o = hostView(out);
     auto iv = hostView(inVertex), in = hostView(inNormal), rv = hostView(refVertex), rn = hostView(refNormal);
     const int w = int(o.size.x);
@@ -138,7 +139,7 @@ class HostKernels : public Kernels {
   // another in float over chunks of kChunk pixels, the chunks in double per row, then the rows in
   // row order: the same bits as a plain loop over accumulateTrack<float> in such chunks, accurate
   // to about 1e-7 relative, and independent of how rows were spread over threads.
-  Reduction reduce(const DeviceImage<TrackData>& in, uint2 size) override {
+  Reduction runReduce(const DeviceImage<TrackData>& in, uint2 size) override {
     auto t = hostView(in);
     rowSums_.resize(size.y);
     loop_.forEach(size.y, [&](int y) { rowSums_[y] = reduceRow(&t(0, y), size.x); });
@@ -150,7 +151,7 @@ class HostKernels : public Kernels {
     return result;
   }
 
-  void initVolume(DeviceVolume& volume) override {
+  void runInitVolume(DeviceVolume& volume) override {
     VolumeView v = hostView(volume);
     loop_.forEach(v.size.z, [&](int z) {
       for (unsigned y = 0; y < v.size.y; ++y)
@@ -160,8 +161,8 @@ class HostKernels : public Kernels {
 
   // Rows along x, skipping the parts of each row that cannot project into the image or lie beyond
   // the deepest sample.
-  void integrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack, const Mat4& K,
-                 float mu, float maxWeight) override {
+  void runIntegrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack, const Mat4& K,
+                    float mu, float maxWeight) override {
     VolumeView v = hostView(volume);
     auto d = hostView(depth);
     float deepest = 0;
@@ -180,8 +181,8 @@ class HostKernels : public Kernels {
     });
   }
 
-  void raycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
-               const Mat4& view, const RaycastParams& params) override {
+  void runRaycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
+                  const Mat4& view, const RaycastParams& params) override {
     auto ov = hostView(vertex);
     auto on = hostView(normal);
     const VolumeView v = hostView(volume);
@@ -193,8 +194,8 @@ class HostKernels : public Kernels {
     });
   }
 
-  void renderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
-                   float farPlane) override {
+  void runRenderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
+                      float farPlane) override {
     auto o = hostView(out);
     auto d = hostView(depth);
     loop_.forEach(o.size.y, [&](int y) {
@@ -202,7 +203,7 @@ class HostKernels : public Kernels {
     });
   }
 
-  void renderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) override {
+  void runRenderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) override {
     auto o = hostView(out);
     auto t = hostView(data);
     loop_.forEach(o.size.y, [&](int y) {
@@ -210,8 +211,8 @@ class HostKernels : public Kernels {
     });
   }
 
-  void renderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
-                    const RaycastParams& params, float3 light, float3 ambient) override {
+  void runRenderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
+                       const RaycastParams& params, float3 light, float3 ambient) override {
     auto o = hostView(out);
     const VolumeView v = hostView(volume);
     loop_.forEach(o.size.y, [&](int y) {

@@ -1,6 +1,5 @@
-// The CUDA backend's KinectFusion kernels, host side: argument checks and launches (kernels.cuh
-// holds the kernels). The checks reject only what would make a kernel read or write outside an
-// image; the CPU loops have the same preconditions, unchecked.
+// The CUDA backend's KinectFusion kernels, host side: launches (kernels.cuh holds the kernels) of
+// calls that kfusion::Kernels has checked, and the checks of this backend's own limits.
 #include "cuda/kfusion.h"
 
 #include <fmt/format.h>
@@ -8,6 +7,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "common/checks.h"
 #include "cuda/icp.h"
 #include "cuda/kfusion_kernels.h"
 
@@ -36,14 +36,11 @@ std::vector<std::string> kernelNames() {
   return names;
 }
 
-// An argument the kernel cannot run with, as an Error naming the kernel.
+// A limit of this backend, as an Error naming the kernel.
 template <class... Args>
 void require(bool condition, const char* kernel, fmt::format_string<Args...> message, Args&&... args) {
-  if (!condition)
-    throw Error(fmt::format("cuda {}: {}", kernel, fmt::format(message, std::forward<Args>(args)...)));
+  requireArgument(condition, "cuda", kernel, message, std::forward<Args>(args)...);
 }
-
-bool within(uint2 inner, uint2 outer) { return inner.x <= outer.x && inner.y <= outer.y; }
 
 }  // namespace
 
@@ -76,7 +73,7 @@ CudaKFusionKernels::~CudaKFusionKernels() {
   if (rt::tryUseDevice(context_->device())) rt::destroyEvent(stagingFree_);
 }
 
-void CudaKFusionKernels::acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) {
+void CudaKFusionKernels::runAcquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) {
   const size_t bytes = out.buffer().bytes();
   if (bytes == 0) return;
   context_->makeCurrent();
@@ -100,22 +97,13 @@ void CudaKFusionKernels::acquire(DeviceImage<uint16_t>& out, const uint16_t* hos
   stagingInUse_ = true;
 }
 
-void CudaKFusionKernels::mm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) {
-  const uint2 o = out.size(), i = in.size();
-  require(ratio >= 1, "mm2meters", "ratio {} (must be at least 1)", ratio);
-  require(o.x == 0 || o.y == 0 || ((o.x - 1) * unsigned(ratio) < i.x && (o.y - 1) * unsigned(ratio) < i.y),
-          "mm2meters", "output {}x{} at ratio {} reads outside the input {}x{}", o.x, o.y, ratio, i.x, i.y);
+void CudaKFusionKernels::runMm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) {
   context_->makeCurrent();
   rt::checkLaunch(table_.mm2meters(context_->stream(), deviceView(out), deviceView(in), ratio), "mm2meters");
 }
 
-void CudaKFusionKernels::bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in,
-                                         const std::vector<float>& gaussian, float eDelta, int radius) {
-  require(radius >= 0 && 2 * radius + 1 <= kMaxBilateralTaps, "bilateralFilter", "radius {} (at most {})",
-          radius, (kMaxBilateralTaps - 1) / 2);
-  require(gaussian.size() == size_t(2 * radius + 1), "bilateralFilter", "{} taps for radius {} (need {})",
-          gaussian.size(), radius, 2 * radius + 1);
-  require(within(out.size(), in.size()), "bilateralFilter", "output larger than the input");
+void CudaKFusionKernels::runBilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in,
+                                            const std::vector<float>& gaussian, float eDelta, int radius) {
   BilateralTaps taps{};
   std::copy(gaussian.begin(), gaussian.end(), taps.tap);
   context_->makeCurrent();
@@ -124,40 +112,31 @@ void CudaKFusionKernels::bilateralFilter(DeviceImage<float>& out, const DeviceIm
       "bilateralFilter");
 }
 
-void CudaKFusionKernels::halfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta,
-                                    int radius) {
-  // Pixel (x, y) reads (2x, 2y) unclamped.
-  const uint2 o = out.size(), i = in.size();
-  require(o.x == 0 || o.y == 0 || (2 * (o.x - 1) < i.x && 2 * (o.y - 1) < i.y), "halfSample",
-          "output {}x{} is more than half the input {}x{}", o.x, o.y, i.x, i.y);
+void CudaKFusionKernels::runHalfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta,
+                                       int radius) {
   context_->makeCurrent();
   rt::checkLaunch(table_.halfSample(context_->stream(), deviceView(out), deviceView(in), eDelta, radius),
                   "halfSample");
 }
 
-void CudaKFusionKernels::depth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth,
-                                      const Mat4& invK) {
-  require(within(vertex.size(), depth.size()), "depth2vertex", "output larger than the depth image");
+void CudaKFusionKernels::runDepth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth,
+                                         const Mat4& invK) {
   context_->makeCurrent();
   rt::checkLaunch(
       table_.depth2vertex(context_->stream(), deviceView(vertex), deviceView(depth), plainMatrix(invK)),
       "depth2vertex");
 }
 
-void CudaKFusionKernels::vertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) {
-  require(within(normal.size(), vertex.size()), "vertex2normal", "output larger than the vertex image");
+void CudaKFusionKernels::runVertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) {
   context_->makeCurrent();
   rt::checkLaunch(table_.vertex2normal(context_->stream(), deviceView(normal), deviceView(vertex)),
                   "vertex2normal");
 }
 
-void CudaKFusionKernels::track(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex,
-                               const DeviceImage<float3>& inNormal, const DeviceImage<float3>& refVertex,
-                               const DeviceImage<float3>& refNormal, const Mat4& Ttrack, const Mat4& view,
-                               float distThreshold, float normalThreshold) {
-  require(within(out.size(), inVertex.size()) && within(out.size(), inNormal.size()), "track",
-          "output larger than the input images");
-  require(within(refVertex.size(), refNormal.size()), "track", "reference normals smaller than its vertices");
+void CudaKFusionKernels::runTrack(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex,
+                                  const DeviceImage<float3>& inNormal, const DeviceImage<float3>& refVertex,
+                                  const DeviceImage<float3>& refNormal, const Mat4& Ttrack, const Mat4& view,
+                                  float distThreshold, float normalThreshold) {
   context_->makeCurrent();
   rt::checkLaunch(table_.track(context_->stream(), deviceView(out), deviceView(inVertex),
                                deviceView(inNormal), deviceView(refVertex), deviceView(refNormal),
@@ -165,9 +144,7 @@ void CudaKFusionKernels::track(DeviceImage<TrackData>& out, const DeviceImage<fl
                   "track");
 }
 
-Reduction CudaKFusionKernels::reduce(const DeviceImage<TrackData>& in, uint2 size) {
-  require(within(size, in.size()), "reduce", "{}x{} rows of a {}x{} image", size.x, size.y, in.size().x,
-          in.size().y);
+Reduction CudaKFusionKernels::runReduce(const DeviceImage<TrackData>& in, uint2 size) {
   Reduction result{};
   if (size.x == 0 || size.y == 0) return result;
   context_->makeCurrent();
@@ -179,13 +156,13 @@ Reduction CudaKFusionKernels::reduce(const DeviceImage<TrackData>& in, uint2 siz
   return result;
 }
 
-void CudaKFusionKernels::initVolume(DeviceVolume& volume) {
+void CudaKFusionKernels::runInitVolume(DeviceVolume& volume) {
   context_->makeCurrent();
   rt::checkLaunch(table_.initVolume(context_->stream(), deviceView(volume)), "initVolume");
 }
 
-void CudaKFusionKernels::integrate(DeviceVolume& volume, const DeviceImage<float>& depth,
-                                   const Mat4& invTrack, const Mat4& K, float mu, float maxWeight) {
+void CudaKFusionKernels::runIntegrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack,
+                                      const Mat4& K, float mu, float maxWeight) {
   require(DeviceVolume::voxels(volume.geometry()) <= 0xffffffffu, "integrate",
           "{} voxels (the kernel indexes voxels in 32 bits)", DeviceVolume::voxels(volume.geometry()));
   context_->makeCurrent();
@@ -195,33 +172,30 @@ void CudaKFusionKernels::integrate(DeviceVolume& volume, const DeviceImage<float
                   "integrate");
 }
 
-void CudaKFusionKernels::raycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal,
-                                 const DeviceVolume& volume, const Mat4& view,
-                                 const kfusion::RaycastParams& params) {
-  require(within(vertex.size(), normal.size()), "raycast", "normal image smaller than the vertex image");
+void CudaKFusionKernels::runRaycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal,
+                                    const DeviceVolume& volume, const Mat4& view,
+                                    const kfusion::RaycastParams& params) {
   context_->makeCurrent();
   rt::checkLaunch(table_.raycast(context_->stream(), deviceView(vertex), deviceView(normal),
                                  deviceView(volume), plainMatrix(view), params),
                   "raycast");
 }
 
-void CudaKFusionKernels::renderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth,
-                                     float nearPlane, float farPlane) {
-  require(within(out.size(), depth.size()), "renderDepth", "output larger than the depth image");
+void CudaKFusionKernels::runRenderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
+                                        float farPlane) {
   context_->makeCurrent();
   rt::checkLaunch(
       table_.renderDepth(context_->stream(), deviceView(out), deviceView(depth), nearPlane, farPlane),
       "renderDepth");
 }
 
-void CudaKFusionKernels::renderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) {
-  require(within(out.size(), data.size()), "renderTrack", "output larger than the track image");
+void CudaKFusionKernels::runRenderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) {
   context_->makeCurrent();
   rt::checkLaunch(table_.renderTrack(context_->stream(), deviceView(out), deviceView(data)), "renderTrack");
 }
 
-void CudaKFusionKernels::renderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
-                                      const kfusion::RaycastParams& params, float3 light, float3 ambient) {
+void CudaKFusionKernels::runRenderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
+                                         const kfusion::RaycastParams& params, float3 light, float3 ambient) {
   context_->makeCurrent();
   rt::checkLaunch(table_.renderVolume(context_->stream(), deviceView(out), deviceView(volume),
                                       plainMatrix(view), params, light, ambient),

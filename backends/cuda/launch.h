@@ -35,8 +35,8 @@ inline Matrix4 plainMatrix(const Mat4& a) {
 }
 #endif
 
-// The bilateral filter's radius is at most 8 (its parameter's range): 17 taps.
-constexpr int kMaxBilateralTaps = 17;
+// The bilateral filter's taps, as many as its largest radius takes (kfusion::Kernels checks it).
+constexpr int kMaxBilateralTaps = 2 * kfusion::kMaxBilateralRadius + 1;
 struct BilateralTaps {
   float tap[kMaxBilateralTaps];
 };

@@ -115,72 +115,63 @@ class OpenCLKFusion final : public kfusion::Kernels {
 
   Device& device() override { return device_; }
 
-  void acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) override { out.upload(hostDepthMm); }
+ private:
+  void runAcquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) override { out.upload(hostDepthMm); }
 
-  void mm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) override {
-    mm2meters_.args(out.buffer(), out.size().x, out.size().y, in.buffer(), in.size().x, u32(ratio));
-    launchImage(mm2meters_, out.size());
+  void runMm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) override {
+    launchImage(mm2meters_, out.size(), out.buffer(), out.size().x, out.size().y, in.buffer(), in.size().x,
+                u32(ratio));
   }
 
-  void bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in,
-                       const std::vector<float>& gaussian, float eDelta, int radius) override {
-    if (gaussian.size() < size_t(2 * radius + 1))
-      throw Error(fmt::format("bilateralFilter: {} taps for radius {}", gaussian.size(), radius));
+  void runBilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in, const std::vector<float>& gaussian,
+                          float eDelta, int radius) override {
     if (!taps_ || taps_->bytes() != gaussian.size() * sizeof(float) || tapsHost_ != gaussian) {
       taps_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), gaussian.size() * sizeof(float));
       taps_->write(gaussian.data());
       tapsHost_ = gaussian;
     }
-    bilateralFilter_.args(out.buffer(), in.buffer(), out.size().x, out.size().y, taps_->get(), eDelta,
-                          radius);
-    launchStrips(bilateralFilter_, out.size());
+    launchStrips(bilateralFilter_, out.size(), out.buffer(), in.buffer(), out.size().x, out.size().y, taps_->get(),
+                 eDelta, radius);
   }
 
-  void halfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) override {
-    halfSample_.args(out.buffer(), out.size().x, out.size().y, in.buffer(), in.size().x, in.size().y, eDelta,
-                     radius);
-    launchImage(halfSample_, out.size());
+  void runHalfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) override {
+    launchImage(halfSample_, out.size(), out.buffer(), out.size().x, out.size().y, in.buffer(), in.size().x,
+                in.size().y, eDelta, radius);
   }
 
-  void depth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) override {
-    depth2vertex_.args(vertex.buffer(), depth.buffer(), vertex.size().x, vertex.size().y, invK);
-    launchImage(depth2vertex_, vertex.size());
+  void runDepth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) override {
+    launchImage(depth2vertex_, vertex.size(), vertex.buffer(), depth.buffer(), vertex.size().x, vertex.size().y,
+                invK);
   }
 
-  void vertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) override {
-    vertex2normal_.args(normal.buffer(), vertex.buffer(), vertex.size().x, vertex.size().y);
-    launchImage(vertex2normal_, normal.size());
+  void runVertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) override {
+    launchImage(vertex2normal_, normal.size(), normal.buffer(), vertex.buffer(), vertex.size().x, vertex.size().y);
   }
 
-  void track(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex,
-             const DeviceImage<float3>& inNormal, const DeviceImage<float3>& refVertex,
-             const DeviceImage<float3>& refNormal, const Mat4& Ttrack, const Mat4& view, float distThreshold,
-             float normalThreshold) override {
-    track_.args(out.buffer(), out.size().x, out.size().y, inVertex.buffer(), inNormal.buffer(),
-                inVertex.size().x, refVertex.buffer(), refNormal.buffer(), refVertex.size().x,
-                refVertex.size().y, Ttrack, view, distThreshold, normalThreshold);
-    launchStrips(track_, out.size());
+  void runTrack(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex, const DeviceImage<float3>& inNormal,
+                const DeviceImage<float3>& refVertex, const DeviceImage<float3>& refNormal, const Mat4& Ttrack,
+                const Mat4& view, float distThreshold, float normalThreshold) override {
+    launchStrips(track_, out.size(), out.buffer(), out.size().x, out.size().y, inVertex.buffer(), inNormal.buffer(),
+                 inVertex.size().x, refVertex.buffer(), refNormal.buffer(), refVertex.size().x, refVertex.size().y,
+                 Ttrack, view, distThreshold, normalThreshold);
   }
 
   // Partial sums on the device (in double where the device has it): per row (CPUs) or per
   // work-group (GPUs); one read of them; their sum in double here, in order.
-  Reduction reduce(const DeviceImage<TrackData>& in, uint2 size) override {
+  Reduction runReduce(const DeviceImage<TrackData>& in, uint2 size) override {
+    Queue& queue = device_.queue();
     size_t groups;  // the number of partials
     if (shapes_.reduceByRows) {
       groups = size.y;
       ensurePartials(std::max<size_t>(groups, 1));
-      reduce_.args(partials_->get(), in.buffer(), size.x, size.y, in.size().x);
-      const size_t global = size.y, local = fitted(reduce_, {shapes_.reduceRowsGroup, 1})[0];
-      reduce_.launch(device_.queue(), 1, &global, &local);
+      reduce_.enqueue<1>(queue, {size.y}, {shapes_.reduceRowsGroup}, partials_->get(), in.buffer(), size.x, size.y,
+                         in.size().x);
     } else {
       const size_t count = size_t(size.x) * size.y, items = shapes_.reduceItems;
       groups = std::clamp<size_t>((count + 4 * items - 1) / (4 * items), 1, shapes_.reduceGroupsMax);
-      reduce_.args(partials_->get(), in.buffer(), size.x, size.y, in.size().x,
-                   Kernel::LocalBytes{items * kfusion::kReductionSize * sumBytes_});
-      const size_t global = groups * items;
-      reduce_.launch(device_.queue(), 1, &global, &items);
+      reduce_.enqueue<1>(queue, {groups * items}, {items}, partials_->get(), in.buffer(), size.x, size.y, in.size().x,
+                         Kernel::LocalBytes{items * kfusion::kReductionSize * sumBytes_});
     }
-    Queue& queue = device_.queue();
     if (groups > 0) {
       check(clEnqueueReadBuffer(queue.get(), partials_->get(), CL_TRUE, 0,
                                 groups * kfusion::kReductionSize * sumBytes_, partialsHost_.data(), 0, nullptr,
@@ -196,7 +187,7 @@ class OpenCLKFusion final : public kfusion::Kernels {
     return result;
   }
 
-  void initVolume(DeviceVolume& volume) override {
+  void runInitVolume(DeviceVolume& volume) override {
     const short2 empty = kfusion::emptyVoxel();
     Queue& queue = device_.queue();
     check(clEnqueueFillBuffer(queue.get(), memOf(volume.buffer()), &empty, sizeof empty, 0,
@@ -208,10 +199,11 @@ class OpenCLKFusion final : public kfusion::Kernels {
   // Rows (CPU devices) skip the voxels beyond the deepest sample + mu, as the CPU backends do,
   // so they need that sample first; the depth image stays on the device. Columns (GPUs) visit
   // every voxel.
-  void integrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack, const Mat4& K,
-                 float mu, float maxWeight) override {
+  void runIntegrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack, const Mat4& K,
+                    float mu, float maxWeight) override {
+    Queue& queue = device_.queue();
+    const uint3 r = volume.geometry().resolution;
     if (shapes_.integrateByRows) {
-      Queue& queue = device_.queue();
       const cl_uint zero = 0;
       check(clEnqueueFillBuffer(queue.get(), deepestBits_->get(), &zero, sizeof zero, 0, sizeof zero, 0,
                                 nullptr, queue.event()),
@@ -220,57 +212,39 @@ class OpenCLKFusion final : public kfusion::Kernels {
       const size_t count = depth.count(), items = deepestItems_;
       const size_t groups =
           std::clamp<size_t>((count + 4 * items - 1) / (4 * items), 1, shapes_.reduceGroupsMax);
-      deepestSample_.args(deepestBits_->get(), depth.buffer(), u32(count),
-                          Kernel::LocalBytes{items * sizeof(cl_uint)});
-      const size_t global = groups * items;
-      deepestSample_.launch(queue, 1, &global, &items);
-      integrate_.args(volume.buffer(), volumeSize(volume), volumeDim(volume), depth.buffer(), depth.size().x,
-                      depth.size().y, invTrack, K, mu, maxWeight, deepestBits_->get());
+      deepestSample_.enqueue<1>(queue, {groups * items}, {items}, deepestBits_->get(), depth.buffer(), u32(count),
+                                Kernel::LocalBytes{items * sizeof(cl_uint)});
+      integrate_.enqueue<2>(queue, {r.y, r.z}, shapes_.integrate, volume.buffer(), volumeSize(volume),
+                            volumeDim(volume), depth.buffer(), depth.size().x, depth.size().y, invTrack, K, mu,
+                            maxWeight, deepestBits_->get());
     } else {
-      integrate_.args(volume.buffer(), volumeSize(volume), volumeDim(volume), depth.buffer(), depth.size().x,
-                      depth.size().y, invTrack, K, mu, maxWeight);
+      integrate_.enqueue<2>(queue, {r.x, r.y}, shapes_.integrate, volume.buffer(), volumeSize(volume),
+                            volumeDim(volume), depth.buffer(), depth.size().x, depth.size().y, invTrack, K, mu,
+                            maxWeight);
     }
-    const uint3 r = volume.geometry().resolution;
-    const size_t global[2] = {shapes_.integrateByRows ? r.y : r.x, shapes_.integrateByRows ? r.z : r.y};
-    integrate_.launch(device_.queue(), 2, global, fitted(integrate_, shapes_.integrate).data());
   }
 
-  void raycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
-               const Mat4& view, const RaycastParams& params) override {
-    raycast_.args(vertex.buffer(), normal.buffer(), vertex.size().x, vertex.size().y, volume.buffer(),
-                  volumeSize(volume), volumeDim(volume), view, march(params), params.mu);
-    launchRays(raycast_, vertex.size());
+  void runRaycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
+                  const Mat4& view, const RaycastParams& params) override {
+    launchRays(raycast_, vertex.size(), vertex.buffer(), normal.buffer(), vertex.size().x, vertex.size().y,
+               volume.buffer(), volumeSize(volume), volumeDim(volume), view, march(params), params.mu);
   }
 
-  void renderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
-                   float farPlane) override {
-    renderDepth_.args(out.buffer(), depth.buffer(), out.size().x, out.size().y, nearPlane, farPlane);
-    launchImage(renderDepth_, out.size());
+  void runRenderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
+                      float farPlane) override {
+    launchImage(renderDepth_, out.size(), out.buffer(), depth.buffer(), out.size().x, out.size().y, nearPlane,
+                farPlane);
   }
 
-  void renderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) override {
-    renderTrack_.args(out.buffer(), data.buffer(), out.size().x, out.size().y);
-    launchImage(renderTrack_, out.size());
+  void runRenderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) override {
+    launchImage(renderTrack_, out.size(), out.buffer(), data.buffer(), out.size().x, out.size().y);
   }
 
-  void renderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
-                    const RaycastParams& params, float3 light, float3 ambient) override {
-    renderVolume_.args(out.buffer(), out.size().x, out.size().y, volume.buffer(), volumeSize(volume),
-                       volumeDim(volume), view, march(params), params.mu, float4Of(light), float4Of(ambient));
-    launchRays(renderVolume_, out.size());
-  }
-
- private:
-  // A work-group shape the kernel can run with: halved (y first) until it fits the device.
-  std::array<size_t, 2> fitted(const Kernel& kernel, std::array<size_t, 2> local) const {
-    const size_t limit = std::max<size_t>(kernel.maxWorkGroupSize(device_.entry().device), 1);
-    while (local[0] * local[1] > limit) {
-      if (local[1] > 1)
-        local[1] /= 2;
-      else
-        local[0] /= 2;
-    }
-    return local;
+  void runRenderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
+                       const RaycastParams& params, float3 light, float3 ambient) override {
+    launchRays(renderVolume_, out.size(), out.buffer(), out.size().x, out.size().y, volume.buffer(),
+               volumeSize(volume), volumeDim(volume), view, march(params), params.mu, float4Of(light),
+               float4Of(ambient));
   }
 
   // Room for `count` partials of 32 sums, on the device and here.
@@ -293,22 +267,25 @@ class OpenCLKFusion final : public kfusion::Kernels {
     return v;
   }
 
-  void launchImage(Kernel& kernel, uint2 size) {
-    const size_t global[2] = {size.x, size.y};
-    kernel.launch(device_.queue(), 2, global, fitted(kernel, shapes_.image).data());
+  // A work-item per pixel of an image of `size`, with these arguments.
+  template <class... Args>
+  void launchImage(Kernel& kernel, uint2 size, const Args&... args) {
+    kernel.enqueue<2>(device_.queue(), {size.x, size.y}, shapes_.image, args...);
   }
 
   // For the ray-casting kernels: a ray per work-item, or kRaySegment of them (raycastByLanes).
-  void launchRays(Kernel& kernel, uint2 size) {
-    if (!shapes_.raycastByLanes) return launchImage(kernel, size);
-    const size_t items[2] = {(size.x + kRaySegment - 1) / kRaySegment, size.y};
-    kernel.launch(device_.queue(), 2, items, fitted(kernel, shapes_.raySegments).data());
+  template <class... Args>
+  void launchRays(Kernel& kernel, uint2 size, const Args&... args) {
+    if (!shapes_.raycastByLanes) return launchImage(kernel, size, args...);
+    kernel.enqueue<2>(device_.queue(), {(size.x + kRaySegment - 1) / kRaySegment, size.y}, shapes_.raySegments,
+                      args...);
   }
 
   // For the kernels whose work-items take pixelsPerItem neighbouring pixels of a row.
-  void launchStrips(Kernel& kernel, uint2 size) {
-    const size_t items[2] = {(size.x + shapes_.pixelsPerItem - 1) / shapes_.pixelsPerItem, size.y};
-    kernel.launch(device_.queue(), 2, items, fitted(kernel, shapes_.strips).data());
+  template <class... Args>
+  void launchStrips(Kernel& kernel, uint2 size, const Args&... args) {
+    kernel.enqueue<2>(device_.queue(), {(size.x + shapes_.pixelsPerItem - 1) / shapes_.pixelsPerItem, size.y},
+                      shapes_.strips, args...);
   }
 
   OpenCLDevice device_;

@@ -8,6 +8,8 @@
 #endif
 #include <CL/cl.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <memory>
 #include <mutex>
@@ -200,8 +202,7 @@ class OpenCLDevice final : public Device {
   std::shared_ptr<Queue> queue_;
 };
 
-// A kernel object of a built program, with typed argument setting and launch over a padded
-// NDRange.
+// A kernel object of a built program: one call sets its arguments and enqueues it.
 class Kernel {
  public:
   Kernel() = default;
@@ -216,19 +217,41 @@ class Kernel {
   struct LocalBytes {
     size_t bytes;
   };
-  template <class... Args>
-  Kernel& args(const Args&... values) {
+  // Sets the arguments (buffers, cl_mem, LocalBytes or plain values), in order, and enqueues the
+  // kernel over `global` work-items, each dimension rounded up to whole work-groups of `local`
+  // fitted to the device (fitted()). An empty range enqueues nothing (OpenCL would reject it).
+  template <size_t Dims, class... Args>
+  void enqueue(Queue& queue, const std::array<size_t, Dims>& global, const std::array<size_t, Dims>& local,
+               const Args&... values) {
+    static_assert(Dims >= 1 && Dims <= 3, "an NDRange has 1 to 3 dimensions");
     cl_uint index = 0;
     (setArg(index++, values), ...);
-    return *this;
+    const std::array<size_t, Dims> group = fitted(queue, local);
+    launch(queue, int(Dims), global.data(), group.data());
   }
-  // Enqueues over `global` items (rounded up to whole work-groups of `local`) in `dims` dimensions.
-  void launch(Queue& queue, int dims, const size_t* global, const size_t* local);
+  // A work-group shape this kernel can run with on the queue's device: `local` halved, the last
+  // dimension above 1 first, until it fits.
+  template <size_t Dims>
+  std::array<size_t, Dims> fitted(const Queue& queue, std::array<size_t, Dims> local) const {
+    const size_t limit = std::max<size_t>(maxWorkGroupSize(queue.context().device().device), 1);
+    auto items = [&] {
+      size_t n = 1;
+      for (size_t l : local) n *= l;
+      return n;
+    };
+    while (items() > limit) {
+      size_t d = Dims - 1;
+      while (d > 0 && local[d] == 1) --d;
+      local[d] /= 2;
+    }
+    return local;
+  }
   // The largest work-group this kernel can run with on the device (asked once).
   size_t maxWorkGroupSize(cl_device_id device) const;
   const std::string& name() const { return name_; }
 
  private:
+  void launch(Queue& queue, int dims, const size_t* global, const size_t* local);
   void setRaw(cl_uint index, size_t bytes, const void* value);
   void setArg(cl_uint index, const Buffer& buffer) {
     const cl_mem mem = memOf(buffer);

@@ -132,40 +132,46 @@ class FrameTracker {
                            KernelTimer& timer) = 0;
 };
 
+// The bilateral filter's largest radius (its parameter's range; the CUDA kernel keeps the taps in
+// shared memory).
+constexpr int kMaxBilateralRadius = 8;
+
 // The kernels. Images live in the backend's memory; only reduce() and the host-side solve
-// cross to the host.
+// cross to the host. Each public call checks its arguments first (kernels.cpp: sizes that would
+// make a kernel reach outside an image, or on which backends would disagree) and throws
+// slamperf::Error naming the kernel, the same message on every backend; then it runs the backend's
+// run<Kernel> (non-virtual interface), which may rely on those checks.
 class Kernels : public SetKernels {
  public:
   virtual ~Kernels() = default;
   Device& device() override = 0;
 
   // Copies one raw depth frame (mm) from the host into the backend.
-  virtual void acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) = 0;
+  void acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm);
   // Depth in metres at 1/ratio of the input size (nearest sample), 0 where there is no reading.
-  virtual void mm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) = 0;
+  void mm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio);
   // Edge-preserving filter: spatial Gaussian (precomputed, 2r+1 taps) times a range Gaussian.
-  virtual void bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in,
-                               const std::vector<float>& gaussian, float eDelta, int radius) = 0;
+  void bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in, const std::vector<float>& gaussian,
+                       float eDelta, int radius);
   // Half-size depth: mean of the 2x2 block's samples within eDelta of the block's first sample
   // (the pipeline passes 3 sigma_range, as SLAMBench).
-  virtual void halfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) = 0;
-  virtual void depth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) = 0;
-  virtual void vertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) = 0;
-  virtual void track(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex,
-                     const DeviceImage<float3>& inNormal, const DeviceImage<float3>& refVertex,
-                     const DeviceImage<float3>& refNormal, const Mat4& Ttrack, const Mat4& view,
-                     float distThreshold, float normalThreshold) = 0;
-  virtual Reduction reduce(const DeviceImage<TrackData>& in, uint2 size) = 0;
-  virtual void initVolume(DeviceVolume& volume) = 0;
-  virtual void integrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack,
-                         const Mat4& K, float mu, float maxWeight) = 0;
-  virtual void raycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
-                       const Mat4& view, const RaycastParams& params) = 0;
-  virtual void renderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
-                           float farPlane) = 0;
-  virtual void renderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) = 0;
-  virtual void renderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
-                            const RaycastParams& params, float3 light, float3 ambient) = 0;
+  void halfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius);
+  void depth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK);
+  void vertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex);
+  void track(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex, const DeviceImage<float3>& inNormal,
+             const DeviceImage<float3>& refVertex, const DeviceImage<float3>& refNormal, const Mat4& Ttrack,
+             const Mat4& view, float distThreshold, float normalThreshold);
+  // The rows (x, y) of `in` with x < size.x, y < size.y.
+  Reduction reduce(const DeviceImage<TrackData>& in, uint2 size);
+  void initVolume(DeviceVolume& volume);
+  void integrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack, const Mat4& K, float mu,
+                 float maxWeight);
+  void raycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume, const Mat4& view,
+               const RaycastParams& params);
+  void renderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane, float farPlane);
+  void renderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data);
+  void renderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
+                    const RaycastParams& params, float3 light, float3 ambient);
 
   // A tracker for `problem` (its images must outlive it), or null: the pipeline then runs the
   // ICP loop itself, with the solve on the host.
@@ -173,6 +179,31 @@ class Kernels : public SetKernels {
     (void)problem;
     return nullptr;
   }
+
+ protected:
+  // The backend's kernels, called with arguments the public calls have checked.
+  virtual void runAcquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) = 0;
+  virtual void runMm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) = 0;
+  virtual void runBilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in,
+                                  const std::vector<float>& gaussian, float eDelta, int radius) = 0;
+  virtual void runHalfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) = 0;
+  virtual void runDepth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) = 0;
+  virtual void runVertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) = 0;
+  virtual void runTrack(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVertex,
+                        const DeviceImage<float3>& inNormal, const DeviceImage<float3>& refVertex,
+                        const DeviceImage<float3>& refNormal, const Mat4& Ttrack, const Mat4& view,
+                        float distThreshold, float normalThreshold) = 0;
+  virtual Reduction runReduce(const DeviceImage<TrackData>& in, uint2 size) = 0;
+  virtual void runInitVolume(DeviceVolume& volume) = 0;
+  virtual void runIntegrate(DeviceVolume& volume, const DeviceImage<float>& depth, const Mat4& invTrack,
+                            const Mat4& K, float mu, float maxWeight) = 0;
+  virtual void runRaycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
+                          const Mat4& view, const RaycastParams& params) = 0;
+  virtual void runRenderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
+                              float farPlane) = 0;
+  virtual void runRenderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) = 0;
+  virtual void runRenderVolume(DeviceImage<uchar4>& out, const DeviceVolume& volume, const Mat4& view,
+                               const RaycastParams& params, float3 light, float3 ambient) = 0;
 };
 
 }  // namespace slamperf::kfusion

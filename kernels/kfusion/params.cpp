@@ -37,7 +37,7 @@ std::vector<ParamSpec> paramSpecs() {
       {"tracking_rate", T::integer, "1", 1, 1000, "track every N-th frame"},
       {"integration_rate", T::integer, "2", 1, 1000, "integrate every N-th frame"},
       {"rendering_rate", T::integer, "4", 1, 1000, "render every N-th frame"},
-      {"bilateral.radius", T::integer, "2", 0, 8, "bilateral filter radius (pixels)"},
+      {"bilateral.radius", T::integer, "2", 0, kMaxBilateralRadius, "bilateral filter radius (pixels)"},
       {"bilateral.sigma_pixels", T::real, "4", 0.01, 100, "bilateral filter spatial sigma (pixels)"},
       {"bilateral.sigma_range", T::real, "0.1", 0.0001, 10, "bilateral filter range sigma (m)"},
       {"near_plane", T::real, "0.4", 0, 100, "raycast and render near plane (m)"},
