@@ -411,7 +411,7 @@ TEST(BadInputMemory, VolumeBeyondTheMemoryLimitNamesTheParameterBeforeAllocating
       uint64_t vmKb = 0;
       for (std::string line; std::getline(status, line);)
         if (line.rfind("VmSize:", 0) == 0) vmKb = std::stoull(line.substr(7));
-      const rlimit limit = {rlim_t(vmKb * 1024 + 1000000000ull), RLIM_INFINITY};
+      const rlimit limit = {rlim_t(vmKb * 1024 + 2000000000ull), RLIM_INFINITY};  // "1.9 GB", not "1000 MB"
       setrlimit(RLIMIT_AS, &limit);
       RunOptions options;
       options.backend = "cpp";
