@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "config.h"
 #include "machine.h"
+#include "program.h"
 #include "report.h"
 
 namespace slamperf {
@@ -76,9 +77,9 @@ void addEvalCommand(CLI::App& app, EvalArguments& args) {
 }
 
 int usageError(const CLI::App& app, const CLI::ParseError& e) {
-  std::string command = "slamperf";
+  std::string command = programName();
   for (const CLI::App* sub : app.get_subcommands()) command += " " + sub->get_name();
-  std::cerr << fmt::format("slamperf: error: {} (see '{} --help')\n", e.what(), command);
+  std::cerr << fmt::format("{}: error: {} (see '{} --help')\n", programName(), e.what(), command);
   return 2;
 }
 
@@ -93,8 +94,8 @@ int runCommandLine(int argc, const char* const* argv) {
       "slamperf: benchmarks of SLAM kernels (KinectFusion, ...) on several backends.\n"
       "Without arguments: slamperf run kfusion on the best backend over synthetic:room (" +
           std::to_string(kDefaultRunFrames) + " frames).",
-      "slamperf"};
-  app.set_version_flag("--version", fmt::format("slamperf {} ({}, {})", buildInfo().version,
+      programName()};
+  app.set_version_flag("--version", fmt::format("{} {} ({}, {})", programName(), buildInfo().version,
                                                 buildInfo().buildType, buildInfo().compiler));
   app.require_subcommand(1, 1);
   RunArguments run;
@@ -110,8 +111,7 @@ int runCommandLine(int argc, const char* const* argv) {
   const std::vector<std::string> commands = {"run", "list", "eval", "report"};
   if (first[0] != '-' && std::find(commands.begin(), commands.end(), first) == commands.end()) {
     std::cerr << fmt::format(
-        "slamperf: error: unknown command '{}' (known: run, list, eval, report; see "
-        "'slamperf --help')\n",
+        "{0}: error: unknown command '{1}' (known: run, list, eval, report; see '{0} --help')\n", programName(),
         first);
     return 2;
   }

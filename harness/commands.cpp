@@ -73,11 +73,13 @@ void listBackendStatus(std::ostream& out) {
 // Sets by backends: "yes" where the pair runs here, else why not; each set's default backend.
 void listMatrix(std::ostream& out) {
   const std::vector<BackendStatus> backends = listBackends();
-  out << fmt::format("{:<10}", "set");
+  size_t width = 9;
+  for (const KernelSetDescriptor& set : kernelSets()) width = std::max(width, set.name.size());
+  out << fmt::format("{:<{}}", "set", width + 1);
   for (const auto& b : backends) out << fmt::format(" {:<16}", b.name);
   out << " default\n";
   for (const KernelSetDescriptor& set : kernelSets()) {
-    out << fmt::format("{:<10}", set.name);
+    out << fmt::format("{:<{}}", set.name, width + 1);
     if (!set.ownBackend.empty()) {
       out << fmt::format(" runs on {} only (a peer's set)\n", set.ownBackend);
       continue;
@@ -112,10 +114,12 @@ void listDatasets(std::ostream& out) {
 
 void listParams(std::ostream& out, const std::string& title, const std::vector<ParamSpec>& specs) {
   out << title << '\n';
+  size_t width = 22;
+  for (const auto& s : specs) width = std::max(width, s.name.size());
   for (const auto& s : specs) {
     const std::string value = s.defaultValue.empty() ? "(empty)" : s.defaultValue;
-    out << fmt::format("  {:<22} {:<13} {}\n  {:<22} {:<13} {}\n", s.name, value, s.description, "", "",
-                       typeName(s));
+    out << fmt::format("  {:<{}} {:<13} {}\n  {:<{}} {:<13} {}\n", s.name, width, value, s.description, "", width,
+                       "", typeName(s));
   }
 }
 

@@ -6,8 +6,9 @@
 //   - its name, a one-line description and its layout: kernels in pipeline order with their
 //     stages, which stages count towards the computation time, and the set's own per-frame
 //     columns (flags such as kfusion's `integrated` are counted in summary.json);
-//   - its parameters (ParamSpecs, checked before anything runs) and the dataset kind it reads
-//     (datasets/dataset.h's kinds: "rgbd", ...);
+//   - its parameters (ParamSpecs, checked before anything runs; conditions across several of them
+//     in checkParams, also before) and the dataset kind it reads (datasets/dataset.h's kinds:
+//     "rgbd", ...);
 //   - `start`, which opens the dataset, makes the backend's kernels through the backend registry
 //     (backends/registry.h) and builds the pipeline: a SetRun that the driver then asks, frame by
 //     frame, to read and to process.
@@ -82,6 +83,9 @@ struct KernelSetDescriptor {
   std::string name, description;
   KernelSetLayout layout;
   std::function<std::vector<ParamSpec>()> params;
+  // Optional: conditions across the set's parameters that no single ParamSpec can state (one list
+  // as long as another); throws Error naming them, before the run folder is touched.
+  std::function<void(const ParamSet&)> checkParams;
   std::string datasetKind;  // the kind of dataset it reads (datasets/dataset.h)
   std::function<std::unique_ptr<SetRun>(const SetRunContext&)> start;
   // Empty for slamperf's sets, which run on the registry's backends. A peer's set (a program in

@@ -9,7 +9,14 @@
 
 namespace slamperf {
 
+namespace {
+const char* currentProgram = "slamperf";
+}  // namespace
+
+const char* programName() { return currentProgram; }
+
 int runProgram(int argc, char** argv, const char* program) {
+  currentProgram = program;
   installInterruptHandlers();
   try {
     const int status = runCommandLine(argc, argv);

@@ -9,4 +9,8 @@ namespace slamperf {
 
 int runProgram(int argc, char** argv, const char* program);
 
+// The running program's name as its messages start ("slamperf: warning: ..."): the one runProgram
+// was given, "slamperf" before (tests driving the library).
+const char* programName();
+
 }  // namespace slamperf

@@ -17,6 +17,7 @@
 #include "kernel_set.h"
 #include "machine.h"
 #include "profile.h"
+#include "program.h"
 #include "registry.h"
 #include "report.h"
 #include "run_folder.h"
@@ -92,6 +93,7 @@ ResolvedRun resolveRun(const RunOptions& options) {
   ParamSet params = setParams(set);
   for (const auto& c : configs) applyParams(params, c.params);
   for (const auto& p : options.params) applyParams(params, {parseParamArgument(p)});
+  if (const auto& check = kernelSet(set).checkParams) check(params);
   const std::string backend = lastSetting(options.backend, configs, &ConfigFile::backend, std::string());
   const std::string chosenBackend = chooseBackend(kernelSet(set), backend);
   const std::string dataset =
@@ -341,7 +343,7 @@ class RunSession {
     try {
       finish();
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "slamperf: warning: could not write all results: %s\n", e.what());
+      std::fprintf(stderr, "%s: warning: could not write all results: %s\n", programName(), e.what());
     }
   }
 
@@ -358,7 +360,7 @@ class RunSession {
 
 void printWarnings(const RunReport& report) {
   for (const std::string& warning : report.warnings)
-    std::fprintf(stderr, "slamperf: warning: %s\n", warning.c_str());
+    std::fprintf(stderr, "%s: warning: %s\n", programName(), warning.c_str());
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // What tests of the slamperf program share: a temporary folder, small file helpers, running the
-// real binary (SLAMPERF_BINARY) and checking that bad input ends as one line on stderr with exit 2.
+// real binary (SLAMPERF_BINARY, or a peer program on the harness) and checking that bad input ends
+// as one line on stderr with exit 2.
 #pragma once
 
 #include <stdlib.h>
@@ -92,14 +93,15 @@ struct Outcome {
   std::string out, err;
 };
 
-// Runs the slamperf binary with `args` (shell words, already quoted where needed), in `cwd` if
-// given, killed after `timeoutS` seconds; stdout and stderr go to files in `dir`.
-inline Outcome runSlamperf(const std::string& args, const TempDir& dir, const std::string& cwd = "",
-                           int timeoutS = 120) {
+// Runs `binary` (slamperf or a peer program on the harness) with `args` (shell words, already
+// quoted where needed), in `cwd` if given, killed after `timeoutS` seconds; stdout and stderr go
+// to files in `dir`.
+inline Outcome runBinary(const std::string& binary, const std::string& args, const TempDir& dir,
+                         const std::string& cwd = "", int timeoutS = 120) {
   const std::string out = dir / "stdout.txt", err = dir / "stderr.txt";
   const std::string command = (cwd.empty() ? "" : "cd " + quoted(cwd) + " && ") +
-                              fmt::format("timeout -s KILL {} ", timeoutS) + quoted(SLAMPERF_BINARY) + " " + args +
-                              " >" + quoted(out) + " 2>" + quoted(err);
+                              fmt::format("timeout -s KILL {} ", timeoutS) + quoted(binary) + " " + args + " >" +
+                              quoted(out) + " 2>" + quoted(err);
   const int status = std::system(command.c_str());
   Outcome o;
   // timeout(1) reports a killed command as 128 + 9.
@@ -109,10 +111,16 @@ inline Outcome runSlamperf(const std::string& args, const TempDir& dir, const st
   return o;
 }
 
-// A bad-input run: exit code 2 and exactly one line on stderr, `slamperf: error: ...`.
-inline void expectUserError(const Outcome& o) {
+// runBinary for the slamperf binary (SLAMPERF_BINARY).
+inline Outcome runSlamperf(const std::string& args, const TempDir& dir, const std::string& cwd = "",
+                           int timeoutS = 120) {
+  return runBinary(SLAMPERF_BINARY, args, dir, cwd, timeoutS);
+}
+
+// A bad-input run: exit code 2 and exactly one line on stderr, `<program>: error: ...`.
+inline void expectUserError(const Outcome& o, const std::string& program = "slamperf") {
   EXPECT_EQ(o.exitCode, 2) << o.err;
-  EXPECT_EQ(o.err.rfind("slamperf: error: ", 0), 0u) << o.err;
+  EXPECT_EQ(o.err.rfind(program + ": error: ", 0), 0u) << o.err;
   EXPECT_EQ(lines(o.err).size(), 1u) << o.err;
 }
 
