@@ -18,7 +18,6 @@
 #include <cmath>
 #include <memory>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -33,7 +32,7 @@
 #include "common/params.h"
 #include "cpp/host_device.h"
 #include "kernel_set.h"
-#include "kfusion/params.h"
+#include "common/camera_param.h"
 #include "program.h"
 #include "report.h"
 #include "rgbd_input.h"
@@ -66,20 +65,6 @@ std::string commaList(const cv::Mat& values) {
 // OpenCV keeps its float defaults in doubles (0.07f is 0.07000000029802322): as the float they were.
 std::string decimal(double value) { return fmt::format("{}", float(value)); }
 
-// The `camera` override, as kfusion declares it (fx,fy,cx,cy; positive focal lengths): one spec for
-// every RGB-D set's camera, so both say and check it alike.
-ParamSpec cameraSpec() {
-  for (ParamSpec& spec : kfusion::paramSpecs())
-    if (spec.name == "camera") return spec;
-  throw std::logic_error("kfusion's parameters have no 'camera'");
-}
-
-std::optional<Intrinsics> cameraParam(const ParamSet& params) {
-  const std::vector<double> c = params.reals("camera");
-  if (c.size() != 4) return std::nullopt;
-  return Intrinsics{float(c[0]), float(c[1]), float(c[2]), float(c[3])};
-}
-
 // The odometry parameters, with OpenCV's defaults read from a default-made RgbdICPOdometry (the
 // three methods share them; the photometric ones only apply to rgbd and rgbd-icp).
 std::vector<ParamSpec> odometryParams() {
@@ -97,7 +82,7 @@ std::vector<ParamSpec> odometryParams() {
        "reference=keyframe: a new keyframe once the camera is this far from the last (m)"},
       {"keyframe.max_rotation", T::real, "5", 0, 180,
        "reference=keyframe: ... or has turned this far from it (degrees)"},
-      cameraSpec(),
+      cameraParamSpec(),
       {"min_depth", T::real, decimal(d->getMinDepth()), 0, 100, "depths at or below are ignored (m)"},
       {"max_depth", T::real, decimal(d->getMaxDepth()), 0, 100, "depths at or above are ignored (m)"},
       {"max_depth_diff", T::real, decimal(d->getMaxDepthDiff()), 0, 10,

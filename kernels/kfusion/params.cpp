@@ -2,21 +2,10 @@
 
 #include <cmath>
 
+#include "common/camera_param.h"
 #include "kfusion/kernels.h"
 
 namespace slamperf::kfusion {
-
-namespace {
-
-// A zero or negative focal length projects every point onto one pixel or mirrors the image: the
-// run would go ahead and report an accuracy that means nothing.
-std::string positiveFocalLengths(const std::vector<double>& camera) {
-  if (camera.size() == 4 && !(camera[0] > 0 && camera[1] > 0))
-    return "the focal lengths fx and fy (the first two numbers) must be above 0";
-  return "";
-}
-
-}  // namespace
 
 std::vector<ParamSpec> paramSpecs() {
   using T = ParamType;
@@ -42,8 +31,7 @@ std::vector<ParamSpec> paramSpecs() {
       {"bilateral.sigma_range", T::real, "0.1", 0.0001, 10, "bilateral filter range sigma (m)"},
       {"near_plane", T::real, "0.4", 0, 100, "raycast and render near plane (m)"},
       {"far_plane", T::real, "4", 0, 100, "raycast and render far plane (m)"},
-      {"camera", T::reals, "", -100000, 100000,
-       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}, positiveFocalLengths},
+      cameraParamSpec(),
   };
 }
 
@@ -72,8 +60,7 @@ Params fromParams(const ParamSet& p) {
   k.bilateralSigmaRange = float(p.real("bilateral.sigma_range"));
   k.nearPlane = float(p.real("near_plane"));
   k.farPlane = float(p.real("far_plane"));
-  const auto cam = p.reals("camera");
-  if (cam.size() == 4) k.camera = Intrinsics{float(cam[0]), float(cam[1]), float(cam[2]), float(cam[3])};
+  k.camera = cameraParam(p);
   return k;
 }
 
