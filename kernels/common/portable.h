@@ -1,0 +1,54 @@
+// The dialect that C++, CUDA (nvcc) and OpenCL C all compile, for per-element math written once:
+// a kernel set's math.h includes this and nothing else, and the OpenCL backend prepends both files
+// to its .cl sources (OpenCL C has no include path; hence the guard around every #include here
+// and in such a math.h). Inside that dialect: free functions and typedef'd structs of scalars,
+// float arrays, float2 and float4 (never float3 in a struct that crosses host/device: OpenCL's is
+// 16 bytes, C++'s 12); no templates, references, overloads, operators on structs or C++ headers.
+//
+//   SLAMPERF_HD             a function's qualifiers: inline (C++), __host__ __device__ (CUDA),
+//                           static inline (OpenCL C, whose plain inline has C99's semantics)
+//   SLAMPERF_GLOBAL         the address space of pointers into images and buffers: __global in
+//                           OpenCL C, nothing elsewhere
+//   make_float2, make_float4 vector constructors, spelt as CUDA spells them
+//   sqrtf, fabsf, floorf, fminf, fmaxf   C's float functions; OpenCL C calls them by their
+//                           overloaded names (sqrt, ...), so they are macros there
+//   SLAMPERF_NAMESPACE_BEGIN(set) / SLAMPERF_NAMESPACE_END   namespace slamperf::set in C++ and
+//                           CUDA, nothing in OpenCL C (whose functions carry a prefix instead)
+//
+// Arithmetic is IEEE operation by operation everywhere: the C++ build passes -ffp-contract=off,
+// CUDA --fmad=false, and OpenCL C turns FP_CONTRACT off below, so no backend fuses a multiply-add
+// that another does not.
+#ifndef SLAMPERF_COMMON_PORTABLE_H
+#define SLAMPERF_COMMON_PORTABLE_H
+
+#if defined(__OPENCL_VERSION__)
+
+#pragma OPENCL FP_CONTRACT OFF
+#define SLAMPERF_HD static inline
+#define SLAMPERF_GLOBAL __global
+#define SLAMPERF_NAMESPACE_BEGIN(set)
+#define SLAMPERF_NAMESPACE_END
+#define make_float2(x, y) ((float2)((x), (y)))
+#define make_float4(x, y, z, w) ((float4)((x), (y), (z), (w)))
+#define sqrtf sqrt
+#define fabsf fabs
+#define floorf floor
+#define fminf fmin
+#define fmaxf fmax
+
+#else  // C++ and CUDA
+
+#include "common/types.h"  // SLAMPERF_HD, float2 and float4 (CUDA's own under nvcc)
+#if defined(__CUDACC__)
+#include <vector_functions.h>  // make_float2, make_float4
+#else
+SLAMPERF_HD float2 make_float2(float x, float y) { return {x, y}; }
+SLAMPERF_HD float4 make_float4(float x, float y, float z, float w) { return {x, y, z, w}; }
+#endif
+#define SLAMPERF_GLOBAL
+#define SLAMPERF_NAMESPACE_BEGIN(set) namespace slamperf::set {
+#define SLAMPERF_NAMESPACE_END }
+
+#endif
+
+#endif  // SLAMPERF_COMMON_PORTABLE_H

@@ -1,0 +1,102 @@
+// The DNA-SLAM kernel set: dense noise-aware RGB-D odometry (DVO's photometric and geometric
+// residuals, coarse to fine, iteratively re-weighted least squares; DNA-SLAM's per-pixel depth
+// uncertainty), as one interface every backend implements. The per-pixel math is in math.h; the
+// method and its formulas are described at its top.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "common/device.h"
+#include "common/types.h"
+#include "dnaslam/math.h"
+
+namespace slamperf::dnaslam {
+
+enum Kernel : int {
+  kPreprocess,
+  kPyramid,
+  kGradients,
+  kResiduals,
+  kWeights,
+  kScale,
+  kNormalEquations,
+  kSolve,
+  kKernelCount
+};
+
+// Pipeline stages, for stage totals in reports.
+enum Stage : int { kPreprocessing, kTracking, kStageCount };
+
+struct KernelInfo {
+  const char* name;
+  Stage stage;
+};
+
+inline constexpr std::array<KernelInfo, kKernelCount> kKernels = {{
+    {"preprocess", kPreprocessing},
+    {"pyramid", kPreprocessing},
+    {"gradients", kPreprocessing},
+    {"residuals", kTracking},
+    {"weights", kTracking},
+    {"scale", kTracking},
+    {"normalEquations", kTracking},
+    {"solve", kTracking},
+}};
+inline constexpr std::array<const char*, kStageCount> kStages = {{"preprocessing", "tracking"}};
+
+// Image types (all cross host/device as they are: floats, float4 and float arrays only).
+//   intensity, depth: float (depth in metres, 0 = no reading)
+//   gradient: float4 (dI/dx, dI/dy, dZ/dx, dZ/dy) per pixel
+//   residual: float4 (r_I, r_Z, s, valid) per reference pixel (math.h)
+//   Jacobian: DnaJacobian per reference pixel
+//   weight: float per reference pixel
+using Jacobian = DnaJacobian;
+static_assert(sizeof(Jacobian) == 48 && sizeof(float4) == 16, "image types lay out the same on every backend");
+
+// One pyramid level of a frame, as the residuals kernel reads it.
+struct LevelImages {
+  const DeviceImage<float>& intensity;
+  const DeviceImage<float>& depth;
+  const DeviceImage<float4>& gradient;
+};
+
+// Sums over an image: the scale kernel's (w r_I^2, w r_I r~_Z, w r~_Z^2, valid pixels) and the
+// normal equations' (DNA_NORMAL_TERMS, laid out as math.h says). In double on the CPU backends:
+// each row in double, then the rows in order, so every CPU backend gets the same bits.
+using ScaleSums = std::array<double, 4>;
+using NormalEquations = std::array<double, DNA_NORMAL_TERMS>;
+
+// The kernels. Images live in the backend's memory; only scale() and normalEquations() cross to
+// the host (4 and 30 numbers), where the pipeline estimates Sigma and solves the 6x6 system.
+class Kernels : public SetKernels {
+ public:
+  virtual ~Kernels() = default;
+  Device& device() override = 0;
+
+  // Intensity in [0, 1] from 8-bit RGB (interleaved, rgb's size is 3 * width x height) and depth in
+  // metres from millimetres, 0 outside [minDepth, maxDepth]; rgb and depthMm hold the frame as
+  // uploaded.
+  virtual void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth,
+                          const DeviceImage<uint8_t>& rgb, const DeviceImage<uint16_t>& depthMm, float minDepth,
+                          float maxDepth) = 0;
+  // The next coarser level: 2x2 means of intensity, of valid depths (out images are half size).
+  virtual void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
+                       const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) = 0;
+  virtual void gradients(DeviceImage<float4>& gradient, const DeviceImage<float>& intensity,
+                         const DeviceImage<float>& depth) = 0;
+  // Residual and Jacobian of every reference pixel under warp (reference -> current camera).
+  virtual void residuals(DeviceImage<float4>& residual, DeviceImage<Jacobian>& jacobian, const LevelImages& reference,
+                         const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
+                         const DnaUncertainty& uncertainty) = 0;
+  // Each pixel's robust weight under the whitening (dna_weightPixel).
+  virtual void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
+                       const DnaWhitening& whitening) = 0;
+  // One step of the scale estimate: the sums of dna_scaleTerms over the image.
+  virtual ScaleSums scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) = 0;
+  // The sums of dna_normalTerms over the image.
+  virtual NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<Jacobian>& jacobian,
+                                          const DeviceImage<float>& weight, const DnaWhitening& whitening) = 0;
+};
+
+}  // namespace slamperf::dnaslam

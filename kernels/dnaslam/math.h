@@ -1,0 +1,290 @@
+// DNA-SLAM's per-pixel math, written once for every backend: C++ (cpp, openmp), CUDA and OpenCL C
+// all compile this file (the dialect of common/portable.h: free functions prefixed dna_, structs
+// of floats and float arrays, float2/float4, images as a pointer and a width). Each function
+// computes one pixel; backends only loop, launch and reduce.
+//
+// The method: DVO's dense RGB-D odometry (Kerl, Sturm, Cremers, ICRA and IROS 2013) with DNA-SLAM's
+// noise-aware weighting of the depth term (Wasenmüller, Ansari, Stricker, ACCV workshops 2016).
+// Every reference pixel x with depth Z1(x) is back-projected, p = Z1(x) K^-1 (x, 1), moved into the
+// current camera by the estimate T (reference -> current), q = R p + t, and projected, x' = pi(q).
+// Its residual has two rows:
+//     r_I = I2(x') - I1(x)                 photometric (intensity in [0, 1])
+//     r_Z = Z2(x') - q_z                   geometric (metres)
+// with I2, Z2 and their gradients looked up bilinearly at x'. The estimate minimises
+// sum_x w_x r~_x^T Sigma^-1 r~_x over T, where r~ = (r_I, s_x r_Z) and
+//     Sigma   the 2x2 covariance of r~ over the image (estimated, so that intensity and metres need
+//             no hand-set relative weight; see dna_scaleTerms),
+//     w_x     the robust weight: 1 (weighting=none: Gaussian residuals) or the bivariate Student-t
+//             weight (nu + 2) / (nu + r~^T Sigma^-1 r~), nu = 5 (tdist, as DVO),
+//     s_x     1 (none, tdist), or 1 / sigma_x (dna), the geometric residual's own standard deviation:
+//             sigma_x^2 = sd(Z1(x))^2 + sd(Z2(x'))^2 + e^2 (|grad Z1(x)|^2 + |grad Z2(x')|^2),
+//             sd(z) = sigma0 + sigma1 z.
+// Why dna's sigma_x: the two depths in r_Z carry the sensor's axial noise, which for a
+// time-of-flight camera grows linearly with depth (sd: 0.5 mm + 1 mm/m by default, the synthetic
+// tof model's and about Kinect v2's); and a depth read near a depth edge is wrong by about the
+// depth change over the pixel or so by which the lookup may be misregistered (e pixels), and at a
+// time-of-flight edge the pixel itself may be a mixed ("flying") pixel between foreground and
+// background, whose |grad Z| is large too. Dividing r_Z by sigma_x makes those pixels count little
+// in the geometric term (their photometric row is untouched), while Sigma, estimated on the scaled
+// residuals, keeps the balance between the rows; a constant factor in sigma_x therefore changes
+// nothing, only its variation over the image does.
+//
+// Gauss-Newton: T <- exp(delta) T (delta = (v, w), translation first, applied on the left), with
+// delta solving (sum w J~^T Sigma^-1 J~) delta = -sum w J~^T Sigma^-1 r~, J~ = d r~ / d delta. With
+// Sigma^-1 = M M^T (M lower triangular) the whitened residual e = M^T r~ and rows E = M^T J~ turn
+// each pixel's terms into w E^T E and w E^T e (dna_normalTerms).
+#ifndef SLAMPERF_DNASLAM_MATH_H
+#define SLAMPERF_DNASLAM_MATH_H
+
+#if !defined(__OPENCL_VERSION__)
+#include "common/portable.h"
+#endif
+
+SLAMPERF_NAMESPACE_BEGIN(dnaslam)
+
+// Pinhole intrinsics of one pyramid level: pixel (x, y) looks along ((x - cx) / fx, (y - cy) / fy, 1),
+// pixel centres at integer coordinates.
+typedef struct DnaCamera {
+  float fx, fy, cx, cy;
+} DnaCamera;
+
+// The reference -> current camera transform: q = R p + t, R row-major.
+typedef struct DnaWarp {
+  float r[9];
+  float t[3];
+} DnaWarp;
+
+// One pixel's 2x6 Jacobian d(r_I, r_Z) / d delta (before dna's scaling of the geometric row).
+typedef struct DnaJacobian {
+  float i[6];
+  float z[6];
+} DnaJacobian;
+
+// dna's geometric uncertainty (see the top of this file); `enabled` 0 gives s_x = 1.
+typedef struct DnaUncertainty {
+  float sigma0;  // m
+  float sigma1;  // m per m of depth
+  float edge;    // pixels of misregistration that |grad Z| is multiplied by
+  int enabled;
+} DnaUncertainty;
+
+// Sigma^-1 = M M^T, M = [m11 0; m21 m22], and the Student-t degrees of freedom (nu <= 0: no robust
+// weights, w = 1).
+typedef struct DnaWhitening {
+  float m11, m21, m22;
+  float nu;
+} DnaWhitening;
+
+// A residual pixel is a float4: (r_I, r_Z, s, valid), valid 1 or 0; an invalid pixel is all 0 and so
+// is its Jacobian, so that reductions may add every pixel.
+
+// The normal equations' sums (dna_normalTerms): [0..20] the upper triangle of sum w E^T E
+// (row-major), [21..26] sum w E^T e, [27] sum w |e|^2, [28] valid pixels, [29] sum of r_I^2 over them.
+#define DNA_NORMAL_TERMS 30
+#define DNA_NORMAL_RHS 21
+#define DNA_NORMAL_ERROR 27
+#define DNA_NORMAL_VALID 28
+#define DNA_NORMAL_PHOTOMETRIC 29
+
+// A warped point nearer than this (m) to the current camera's plane has no residual.
+#define DNA_MIN_WARPED_DEPTH 1e-3f
+
+// ---- small helpers ----
+
+// v clamped to [lo, hi] by selects (they vectorise on CPUs); NaN gives lo.
+SLAMPERF_HD float dna_clamp(float v, float lo, float hi) { return v > lo ? (v < hi ? v : hi) : lo; }
+
+SLAMPERF_HD float dna_bilinear(float v00, float v10, float v01, float v11, float ax, float ay) {
+  return (1.0f - ay) * ((1.0f - ax) * v00 + ax * v10) + ay * ((1.0f - ax) * v01 + ax * v11);
+}
+
+// ---- preprocessing ----
+
+// Intensity in [0, 1] of an 8-bit RGB pixel: ITU-R BT.601 luma, as OpenCV's RGB2GRAY.
+SLAMPERF_HD float dna_intensity(SLAMPERF_GLOBAL const unsigned char* rgb, int pixel) {
+  const float r = rgb[3 * pixel], g = rgb[3 * pixel + 1], b = rgb[3 * pixel + 2];
+  return (0.299f * r + 0.587f * g + 0.114f * b) * (1.0f / 255.0f);
+}
+
+// Depth in metres, 0 (no reading) outside [minDepth, maxDepth].
+SLAMPERF_HD float dna_depthMetres(SLAMPERF_GLOBAL const unsigned short* depthMm, int pixel, float minDepth,
+                                  float maxDepth) {
+  const float z = depthMm[pixel] / 1000.0f;
+  return (z >= minDepth) & (z <= maxDepth) ? z : 0.0f;
+}
+
+// ---- pyramid: pixel (x, y) of the half-size level is the 2x2 block at (2x, 2y) ----
+
+SLAMPERF_HD float dna_downsampleIntensity(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
+  const int i = 2 * x + inWidth * 2 * y;
+  return 0.25f * ((in[i] + in[i + 1]) + (in[i + inWidth] + in[i + inWidth + 1]));
+}
+
+// The mean of the block's valid depths (0 where it has none), as DVO: an edge block gets a depth
+// between foreground and background, which is what dna's |grad Z| term is there for.
+SLAMPERF_HD float dna_downsampleDepth(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
+  const int i = 2 * x + inWidth * 2 * y;
+  const float a = in[i], b = in[i + 1], c = in[i + inWidth], d = in[i + inWidth + 1];
+  const float sum = (a + b) + (c + d);
+  const float count = (float)(a > 0) + (float)(b > 0) + (float)(c > 0) + (float)(d > 0);
+  return count > 0 ? sum / count : 0.0f;
+}
+
+// ---- gradients ----
+
+// A derivative along one axis from the samples before, at and after the pixel, each neighbour used
+// only where it exists (and, for depth, is valid): central when both are, one-sided when one is.
+SLAMPERF_HD float dna_derivative(float before, int haveBefore, float centre, float after, int haveAfter) {
+  return (haveBefore & haveAfter) ? 0.5f * (after - before)
+         : haveAfter              ? after - centre
+         : haveBefore             ? centre - before
+                                  : 0.0f;
+}
+
+// (dI/dx, dI/dy, dZ/dx, dZ/dy) per pixel of this level; the depth derivatives are 0 where the pixel
+// has no depth.
+SLAMPERF_HD float4 dna_gradientPixel(SLAMPERF_GLOBAL const float* intensity, SLAMPERF_GLOBAL const float* depth,
+                                     int width, int height, int x, int y) {
+  const int i = x + width * y;
+  const int hasLeft = x > 0, hasRight = x < width - 1, hasUp = y > 0, hasDown = y < height - 1;
+  const int left = hasLeft ? i - 1 : i, right = hasRight ? i + 1 : i;
+  const int up = hasUp ? i - width : i, down = hasDown ? i + width : i;
+  const float ix = dna_derivative(intensity[left], hasLeft, intensity[i], intensity[right], hasRight);
+  const float iy = dna_derivative(intensity[up], hasUp, intensity[i], intensity[down], hasDown);
+  const float z = depth[i];
+  const float zx =
+      dna_derivative(depth[left], hasLeft & (depth[left] > 0), z, depth[right], hasRight & (depth[right] > 0));
+  const float zy = dna_derivative(depth[up], hasUp & (depth[up] > 0), z, depth[down], hasDown & (depth[down] > 0));
+  return make_float4(ix, iy, z > 0 ? zx : 0.0f, z > 0 ? zy : 0.0f);
+}
+
+// ---- residuals ----
+
+// The Jacobian row (b, q x b) of a residual whose derivative with respect to the warped point q is
+// b: dq / d delta = [I | -[q]x] for q <- exp(delta) q, and b^T (-[q]x) w = (q x b) . w.
+SLAMPERF_HD void dna_jacobianRow(float bx, float by, float bz, float qx, float qy, float qz, float* row) {
+  row[0] = bx;
+  row[1] = by;
+  row[2] = bz;
+  row[3] = qy * bz - qz * by;
+  row[4] = qz * bx - qx * bz;
+  row[5] = qx * by - qy * bx;
+}
+
+// dna's s_x = 1 / sigma_x for reference depth z1 with depth gradient (z1x, z1y) and the current
+// frame's depth z2 and gradient (z2x, z2y) at x' (see the top of this file).
+SLAMPERF_HD float dna_geometricScale(DnaUncertainty u, float z1, float z1x, float z1y, float z2, float z2x,
+                                     float z2y) {
+  const float sd1 = u.sigma0 + u.sigma1 * z1, sd2 = u.sigma0 + u.sigma1 * z2;
+  const float slope = (z1x * z1x + z1y * z1y) + (z2x * z2x + z2y * z2y);
+  const float variance = (sd1 * sd1 + sd2 * sd2) + u.edge * u.edge * slope;
+  return u.enabled ? 1.0f / sqrtf(variance) : 1.0f;
+}
+
+// The residual of reference pixel (x, y) (all images of this level, width x height) under the
+// warp, and its Jacobian in *J. Valid where the pixel has depth, its warped point lies in front of
+// the current camera and projects inside the image with depth at all four of its bilinear
+// samples. Written without early exits (every lookup happens at a clamped, always readable pixel)
+// so that CPU loops over a row vectorise; invalid pixels give zeros.
+SLAMPERF_HD float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, SLAMPERF_GLOBAL const float* refDepth,
+                                     SLAMPERF_GLOBAL const float4* refGradient,
+                                     SLAMPERF_GLOBAL const float* intensity, SLAMPERF_GLOBAL const float* depth,
+                                     SLAMPERF_GLOBAL const float4* gradient, int width, int height, int x, int y,
+                                     DnaCamera k, DnaWarp T, DnaUncertainty u, DnaJacobian* J) {
+  const int i = x + width * y;
+  const float z1 = refDepth[i];
+  const float px = ((float)x - k.cx) * (1.0f / k.fx) * z1, py = ((float)y - k.cy) * (1.0f / k.fy) * z1;
+  const float qx = (T.r[0] * px + T.r[1] * py) + T.r[2] * z1 + T.t[0];
+  const float qy = (T.r[3] * px + T.r[4] * py) + T.r[5] * z1 + T.t[1];
+  const float qz = (T.r[6] * px + T.r[7] * py) + T.r[8] * z1 + T.t[2];
+  const float invZ = 1.0f / qz;
+  const float fxz = k.fx * invZ, fyz = k.fy * invZ;
+  const float u0 = fxz * qx + k.cx, v0 = fyz * qy + k.cy;
+  const float maxU = (float)(width - 2), maxV = (float)(height - 2);
+  const int inside = (z1 > 0) & (qz > DNA_MIN_WARPED_DEPTH) & (u0 >= 0) & (v0 >= 0) & (u0 < maxU + 1) & (v0 < maxV + 1);
+  // Bilinear samples around x' (clamped: read whether inside or not, used only when inside).
+  const float cu = dna_clamp(u0, 0.0f, maxU), cv = dna_clamp(v0, 0.0f, maxV);
+  const int x0 = (int)cu, y0 = (int)cv;
+  const float ax = inside ? u0 - (float)x0 : 0.0f, ay = inside ? v0 - (float)y0 : 0.0f;
+  const int j = x0 + width * y0;
+  const float z00 = depth[j], z10 = depth[j + 1], z01 = depth[j + width], z11 = depth[j + width + 1];
+  const int valid = inside & (z00 > 0) & (z10 > 0) & (z01 > 0) & (z11 > 0);
+  const float i2 = dna_bilinear(intensity[j], intensity[j + 1], intensity[j + width], intensity[j + width + 1], ax, ay);
+  const float z2 = dna_bilinear(z00, z10, z01, z11, ax, ay);
+  const float4 g00 = gradient[j], g10 = gradient[j + 1], g01 = gradient[j + width], g11 = gradient[j + width + 1];
+  const float gix = dna_bilinear(g00.x, g10.x, g01.x, g11.x, ax, ay);
+  const float giy = dna_bilinear(g00.y, g10.y, g01.y, g11.y, ax, ay);
+  const float gzx = dna_bilinear(g00.z, g10.z, g01.z, g11.z, ax, ay);
+  const float gzy = dna_bilinear(g00.w, g10.w, g01.w, g11.w, ax, ay);
+
+  // d r_I / d q = grad I2 . d pi / d q, d pi / d q = [fx/qz 0 -fx qx/qz^2; 0 fy/qz -fy qy/qz^2];
+  // d r_Z / d q the same with grad Z2, minus d q_z / d q = (0, 0, 1).
+  const float aix = gix * fxz, aiy = giy * fyz, aiz = -(aix * qx + aiy * qy) * invZ;
+  const float azx = gzx * fxz, azy = gzy * fyz, azz = -(azx * qx + azy * qy) * invZ - 1.0f;
+  float rowI[6], rowZ[6];
+  dna_jacobianRow(aix, aiy, aiz, qx, qy, qz, rowI);
+  dna_jacobianRow(azx, azy, azz, qx, qy, qz, rowZ);
+  for (int n = 0; n < 6; ++n) {
+    J->i[n] = valid ? rowI[n] : 0.0f;
+    J->z[n] = valid ? rowZ[n] : 0.0f;
+  }
+  const float4 g1 = refGradient[i];
+  const float s = dna_geometricScale(u, z1, g1.z, g1.w, z2, gzx, gzy);
+  return make_float4(valid ? i2 - refIntensity[i] : 0.0f, valid ? z2 - qz : 0.0f, valid ? s : 0.0f,
+                     valid ? 1.0f : 0.0f);
+}
+
+// ---- weights and scale ----
+
+// e = M^T (r_I, s r_Z): the whitened residual of a residual pixel.
+SLAMPERF_HD float2 dna_whitened(float4 r, DnaWhitening m) {
+  const float rz = r.z * r.y;
+  return make_float2(m.m11 * r.x + m.m21 * rz, m.m22 * rz);
+}
+
+// The bivariate Student-t weight (nu + 2) / (nu + |e|^2), the fixed point of its maximum-likelihood
+// equations (Kerl et al. 2013); 1 without robust weights (nu <= 0).
+SLAMPERF_HD float dna_studentTWeight(float squaredNorm, float nu) {
+  return nu > 0 ? (nu + 2.0f) / (nu + squaredNorm) : 1.0f;
+}
+
+// A residual pixel's robust weight w_x under Sigma (0 where invalid).
+SLAMPERF_HD float dna_weightPixel(float4 r, DnaWhitening m) {
+  const float2 e = dna_whitened(r, m);
+  return r.w > 0 ? dna_studentTWeight(e.x * e.x + e.y * e.y, m.nu) : 0.0f;
+}
+
+// One pixel's terms of the covariance update Sigma' = sum_x w_x r~ r~^T / n, w_x under the current
+// Sigma (the iteratively re-weighted estimate of the t-distribution's scale matrix; with nu <= 0 it
+// is the sample covariance, in one pass): (w r_I^2, w r_I r~_Z, w r~_Z^2, valid).
+SLAMPERF_HD float4 dna_scaleTerms(float4 r, DnaWhitening m) {
+  const float w = dna_weightPixel(r, m);
+  const float rz = r.z * r.y;
+  return make_float4(w * r.x * r.x, w * r.x * rz, w * rz * rz, r.w);
+}
+
+// ---- normal equations ----
+
+// One pixel's terms of the normal equations (see DNA_NORMAL_TERMS) with weight w: out[0..29].
+SLAMPERF_HD void dna_normalTerms(float4 r, DnaJacobian J, float w, DnaWhitening m, float* out) {
+  float e1[6], e2[6], we1[6], we2[6];
+  for (int a = 0; a < 6; ++a) {
+    const float sz = r.z * J.z[a];
+    e1[a] = m.m11 * J.i[a] + m.m21 * sz;
+    e2[a] = m.m22 * sz;
+    we1[a] = w * e1[a];
+    we2[a] = w * e2[a];
+  }
+  const float2 e = dna_whitened(r, m);
+  int n = 0;
+  for (int a = 0; a < 6; ++a)
+    for (int b = a; b < 6; ++b) out[n++] = we1[a] * e1[b] + we2[a] * e2[b];
+  for (int a = 0; a < 6; ++a) out[DNA_NORMAL_RHS + a] = we1[a] * e.x + we2[a] * e.y;
+  out[DNA_NORMAL_ERROR] = w * (e.x * e.x + e.y * e.y);
+  out[DNA_NORMAL_VALID] = r.w;
+  out[DNA_NORMAL_PHOTOMETRIC] = r.w * (r.x * r.x);
+}
+
+SLAMPERF_NAMESPACE_END
+
+#endif  // SLAMPERF_DNASLAM_MATH_H

@@ -1,0 +1,135 @@
+// Host-side inputs for the DNA-SLAM tests: seeded random frames (intensity, depth with holes and a
+// depth edge, their gradients), random warps near the identity, and bit-for-bit comparisons with
+// readable failure messages. Everything is std::vectors, so every backend's tests feed the same
+// inputs through upload().
+#pragma once
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "dnaslam/math.h"
+#include "dnaslam/pipeline.h"
+
+namespace slamperf::dnaslamtest {
+
+using Rng = std::mt19937_64;
+using dnaslam::DnaCamera;
+using dnaslam::DnaJacobian;
+
+// The seed of a randomised test: SLAMPERF_TEST_SEED when set (to replay a failure), else fresh.
+inline uint64_t testSeed() {
+  if (const char* fixed = std::getenv("SLAMPERF_TEST_SEED")) return std::strtoull(fixed, nullptr, 0);
+  std::random_device device;
+  return (uint64_t(device()) << 32) ^ device();
+}
+
+// Prints the seed of a failed randomised test, so the run can be replayed.
+inline void reportSeedOnFailure(uint64_t seed) {
+  if (::testing::Test::HasFailure())
+    std::printf("[  SEED    ] %llu (replay with SLAMPERF_TEST_SEED=%llu)\n", (unsigned long long)seed,
+                (unsigned long long)seed);
+}
+
+inline double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+
+// A Kinect-like camera (fx = 525 at 640 pixels) for a w x h image, principal point at the centre.
+inline DnaCamera cameraFor(uint2 size) {
+  const float f = 525.0f * float(size.x) / 640.0f;
+  return {f, f, (float(size.x) - 1) / 2, (float(size.y) - 1) / 2};
+}
+
+// One level of a frame as the kernels see it.
+struct RandomFrame {
+  uint2 size{0, 0};
+  std::vector<float> intensity, depth;
+  std::vector<float4> gradient;
+  size_t count() const { return size_t(size.x) * size.y; }
+};
+
+// Random smooth intensity with pixel noise; depth a slanted plane in [0.8, 2.5] m with a nearer
+// box in front (a depth edge), holes (0) in about 5% of the pixels and some single flying pixels;
+// gradients as the gradients kernel computes them.
+inline RandomFrame randomFrame(Rng& rng, uint2 size) {
+  RandomFrame f;
+  f.size = size;
+  f.intensity.resize(f.count());
+  f.depth.resize(f.count());
+  const double a = uniform(rng, 0.05, 0.2), b = uniform(rng, 0.05, 0.2), phase = uniform(rng, 0, 6.28);
+  const double z0 = uniform(rng, 1.2, 1.8), zx = uniform(rng, -0.4, 0.4) / size.x, zy = uniform(rng, -0.4, 0.4) / size.y;
+  const int bx0 = int(size.x / 4 + uniform(rng, 0, size.x / 4.0)), bx1 = bx0 + int(size.x / 4);
+  const int by0 = int(size.y / 4 + uniform(rng, 0, size.y / 4.0)), by1 = by0 + int(size.y / 4);
+  for (unsigned y = 0; y < size.y; ++y)
+    for (unsigned x = 0; x < size.x; ++x) {
+      const size_t i = x + size_t(size.x) * y;
+      f.intensity[i] = float(0.5 + 0.3 * std::sin(a * x + phase) * std::cos(b * y) + uniform(rng, -0.02, 0.02));
+      double z = z0 + zx * (x - size.x / 2.0) + zy * (y - size.y / 2.0);
+      if (int(x) >= bx0 && int(x) < bx1 && int(y) >= by0 && int(y) < by1) z -= 0.4;
+      if (uniform(rng, 0, 1) < 0.02) z += uniform(rng, -0.3, 0.3);  // flying pixels
+      f.depth[i] = uniform(rng, 0, 1) < 0.05 ? 0.0f : float(z);
+    }
+  f.gradient.resize(f.count());
+  for (unsigned y = 0; y < size.y; ++y)
+    for (unsigned x = 0; x < size.x; ++x)
+      f.gradient[x + size_t(size.x) * y] =
+          dnaslam::dna_gradientPixel(f.intensity.data(), f.depth.data(), int(size.x), int(size.y), int(x), int(y));
+  return f;
+}
+
+// A random rigid motion: rotation up to maxAngle (rad) about a random axis, translation up to
+// maxTranslation (m) along each axis.
+inline Eigen::Isometry3d randomMotion(Rng& rng, double maxAngle, double maxTranslation) {
+  std::normal_distribution<double> n;
+  Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+  axis = axis.norm() > 1e-9 ? axis.normalized() : Eigen::Vector3d::UnitZ();
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(uniform(rng, -maxAngle, maxAngle), axis).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(uniform(rng, -maxTranslation, maxTranslation),
+                                    uniform(rng, -maxTranslation, maxTranslation),
+                                    uniform(rng, -maxTranslation, maxTranslation));
+  return t;
+}
+
+// ---- comparisons ----
+
+inline std::string show(float v) {
+  uint32_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  return fmt::format("{:.9g} [{:08x}]", v, bits);
+}
+inline std::string show(double v) { return fmt::format("{:.17g}", v); }
+inline std::string show(const float4& v) {
+  return fmt::format("({}, {}, {}, {})", show(v.x), show(v.y), show(v.z), show(v.w));
+}
+inline std::string show(const DnaJacobian& j) {
+  return fmt::format("I ({} {} {} {} {} {}) Z ({} {} {} {} {} {})", j.i[0], j.i[1], j.i[2], j.i[3], j.i[4], j.i[5],
+                     j.z[0], j.z[1], j.z[2], j.z[3], j.z[4], j.z[5]);
+}
+
+// Bitwise equality of two outputs of `width`-pixel rows; the message gives the first few
+// differing pixels.
+template <class T>
+::testing::AssertionResult sameBits(const std::vector<T>& expected, const std::vector<T>& actual, unsigned width) {
+  if (expected.size() != actual.size())
+    return ::testing::AssertionFailure() << "sizes differ: " << expected.size() << " vs " << actual.size();
+  size_t differing = 0;
+  std::string examples;
+  for (size_t i = 0; i < expected.size(); ++i)
+    if (std::memcmp(&expected[i], &actual[i], sizeof(T)) != 0) {
+      if (++differing <= 3)
+        examples += fmt::format("\n  ({}, {}): expected {}, got {}", i % width, i / width, show(expected[i]),
+                                show(actual[i]));
+    }
+  if (differing == 0) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << differing << " of " << expected.size() << " elements differ" << examples;
+}
+
+}  // namespace slamperf::dnaslamtest
