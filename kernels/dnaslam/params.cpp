@@ -1,0 +1,78 @@
+#include "dnaslam/params.h"
+
+#include <string>
+
+namespace slamperf::dnaslam {
+
+namespace {
+
+// A zero or negative focal length projects every point onto one pixel or mirrors the image: the
+// run would go ahead and report an accuracy that means nothing.
+std::string positiveFocalLengths(const std::vector<double>& camera) {
+  if (camera.size() == 4 && !(camera[0] > 0 && camera[1] > 0))
+    return "the focal lengths fx and fy (the first two numbers) must be above 0";
+  return "";
+}
+
+}  // namespace
+
+std::vector<ParamSpec> paramSpecs() {
+  using T = ParamType;
+  return {
+      {"pyramid.levels", T::integer, "4", 1, 8, "pyramid levels; each halves the image and the intrinsics"},
+      {"iterations", T::integers, "10,20,20,20", 0, 100,
+       "Gauss-Newton iterations per pyramid level, finest first (one number: every level; 0 skips a level)"},
+      {"convergence", T::real, "1e-5", 0, 1, "a level stops when the pose update's norm is below this"},
+      {"weighting", T::choice, "dna", 0, 0,
+       "residual weights: none (Gaussian), tdist (Student-t, as DVO), dna (tdist with per-pixel depth uncertainty)",
+       {"none", "tdist", "dna"}},
+      {"tdist.nu", T::real, "5", 0.01, 1000, "Student-t degrees of freedom (tdist, dna)"},
+      {"tdist.scale_iterations", T::integer, "10", 1, 100,
+       "at most this many iterations of the Student-t scale estimate per Gauss-Newton iteration"},
+      {"tdist.scale_tolerance", T::real, "1e-3", 0, 1,
+       "the scale estimate stops when its covariance changes by less than this, relatively"},
+      {"dna.sigma0", T::real, "0.0005", 1e-6, 1, "dna: depth noise at zero depth (m)"},
+      {"dna.sigma1", T::real, "0.001", 0, 1, "dna: depth noise growth with depth (m per m)"},
+      {"dna.edge", T::real, "1", 0, 100, "dna: pixels of misregistration that scale |grad Z| into depth noise"},
+      {"tracking", T::choice, "frame", 0, 0,
+       "frame: against the previous frame; keyframe: against a keyframe, renewed on a motion threshold",
+       {"frame", "keyframe"}},
+      {"keyframe.translation", T::real, "0.05", 0, 10, "keyframe tracking: a new keyframe beyond this motion (m)"},
+      {"keyframe.rotation_deg", T::real, "5", 0, 180, "keyframe tracking: ... or this rotation (deg)"},
+      {"track.min_valid", T::real, "0.05", 0, 1, "a frame is tracked when this fraction of pixels has a residual"},
+      {"depth.min", T::real, "0.1", 0, 100, "nearer depth is no reading (m)"},
+      {"depth.max", T::real, "8", 0, 100, "farther depth is no reading (m)"},
+      {"camera", T::reals, "", -100000, 100000,
+       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}, positiveFocalLengths},
+  };
+}
+
+Params fromParams(const ParamSet& p) {
+  Params d;
+  d.pyramidLevels = p.integer("pyramid.levels");
+  d.iterations = p.integers("iterations");
+  d.convergence = float(p.real("convergence"));
+  const std::string& weighting = p.choice("weighting");
+  d.weighting = weighting == "none" ? Weighting::none : weighting == "tdist" ? Weighting::tdist : Weighting::dna;
+  d.nu = float(p.real("tdist.nu"));
+  d.scaleIterations = p.integer("tdist.scale_iterations");
+  d.scaleTolerance = float(p.real("tdist.scale_tolerance"));
+  d.sigma0 = float(p.real("dna.sigma0"));
+  d.sigma1 = float(p.real("dna.sigma1"));
+  d.edge = float(p.real("dna.edge"));
+  d.tracking = p.choice("tracking") == "keyframe" ? Tracking::keyframe : Tracking::frame;
+  d.keyframeTranslation = float(p.real("keyframe.translation"));
+  d.keyframeRotationDeg = float(p.real("keyframe.rotation_deg"));
+  d.minValidFraction = float(p.real("track.min_valid"));
+  d.minDepth = float(p.real("depth.min"));
+  d.maxDepth = float(p.real("depth.max"));
+  const auto cam = p.reals("camera");
+  if (cam.size() == 4) d.camera = Intrinsics{float(cam[0]), float(cam[1]), float(cam[2]), float(cam[3])};
+  return d;
+}
+
+int iterationsAt(const Params& params, int level) {
+  return params.iterations.size() == 1 ? params.iterations[0] : params.iterations.at(size_t(level));
+}
+
+}  // namespace slamperf::dnaslam
