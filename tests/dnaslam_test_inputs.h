@@ -51,8 +51,20 @@ inline DnaCamera cameraFor(uint2 size) {
 struct RandomFrame {
   uint2 size{0, 0};
   std::vector<float> intensity, depth;
-  std::vector<float4> gradient;
+  std::vector<float> gradient;  // DNA_GRADIENT_PLANES planes
   size_t count() const { return size_t(size.x) * size.y; }
+  float4 gradientAt(size_t i) const {
+    const size_t n = count();
+    return make_float4(gradient[i], gradient[n + i], gradient[2 * n + i], gradient[3 * n + i]);
+  }
+  void computeGradients() {
+    gradient.resize(DNA_GRADIENT_PLANES * count());
+    for (unsigned y = 0; y < size.y; ++y)
+      for (unsigned x = 0; x < size.x; ++x)
+        dnaslam::dna_storeGradient(gradient.data(), int(count()), int(x + size.x * y),
+                                   dnaslam::dna_gradientPixel(intensity.data(), depth.data(), int(size.x), int(size.y),
+                                                              int(x), int(y)));
+  }
 };
 
 // Random smooth intensity with pixel noise; depth a slanted plane in [0.8, 2.5] m with a nearer
@@ -76,11 +88,7 @@ inline RandomFrame randomFrame(Rng& rng, uint2 size) {
       if (uniform(rng, 0, 1) < 0.02) z += uniform(rng, -0.3, 0.3);  // flying pixels
       f.depth[i] = uniform(rng, 0, 1) < 0.05 ? 0.0f : float(z);
     }
-  f.gradient.resize(f.count());
-  for (unsigned y = 0; y < size.y; ++y)
-    for (unsigned x = 0; x < size.x; ++x)
-      f.gradient[x + size_t(size.x) * y] =
-          dnaslam::dna_gradientPixel(f.intensity.data(), f.depth.data(), int(size.x), int(size.y), int(x), int(y));
+  f.computeGradients();
   return f;
 }
 

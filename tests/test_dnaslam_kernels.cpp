@@ -84,7 +84,7 @@ struct Inputs {
   DnaWarp warp;
   DnaUncertainty uncertainty{0.0005f, 0.001f, 1.0f, 1};
   std::vector<float4> residual;
-  std::vector<DnaJacobian> jacobian;
+  std::vector<float> jacobian;  // DNA_JACOBIAN_PLANES planes
   std::vector<float> weight;
   DnaWhitening whitening{};
 };
@@ -96,11 +96,11 @@ Inputs randomInputs(Rng& rng, int dnaUncertainty = 1) {
   in.current = randomFrame(rng, kSize);
   in.warp = toWarp(randomMotion(rng, 0.05, 0.03));
   const int w = int(kSize.x), h = int(kSize.y);
-  in.jacobian.resize(in.reference.count());
+  in.jacobian.resize(DNA_JACOBIAN_PLANES * in.reference.count());
   in.residual = perPixel<float4>(kSize, [&](int x, int y) {
     return dna_residualPixel(in.reference.intensity.data(), in.reference.depth.data(), in.reference.gradient.data(),
                              in.current.intensity.data(), in.current.depth.data(), in.current.gradient.data(), w, h,
-                             x, y, in.camera, in.warp, in.uncertainty, &in.jacobian[x + w * y]);
+                             x, y, in.camera, in.warp, in.uncertainty, &in.jacobian[x + w * y], w * h);
   });
   in.whitening = whiteningOf({2e-3, 1e-4, 0.5}, 5);
   in.weight = perPixel<float>(kSize, [&](int x, int y) { return dna_weightPixel(in.residual[x + w * y], in.whitening); });
@@ -152,7 +152,7 @@ TEST_P(DnaSlamCpuKernels, PyramidIsTheBlockMeans) {
 
 TEST_P(DnaSlamCpuKernels, GradientsAreThePerPixelDifferences) {
   const RandomFrame f = randomFrame(rng_, kSize);  // its gradients by dna_gradientPixel
-  DeviceImage<float4> gradient = poisoned<float4>(*kernels_, kSize);
+  DeviceImage<float> gradient = poisoned<float>(*kernels_, gradientSize(kSize));
   kernels_->gradients(gradient, uploaded(*kernels_, f.intensity, kSize), uploaded(*kernels_, f.depth, kSize));
   EXPECT_TRUE(sameBits(f.gradient, gradient.download(), kSize.x));
 }
@@ -163,11 +163,11 @@ TEST_P(DnaSlamCpuKernels, ResidualsAreThePerPixelWarp) {
     const Inputs in = randomInputs(rng_, enabled);
     Kernels& k = *kernels_;
     const DeviceImage<float> ri = uploaded(k, in.reference.intensity, kSize), rz = uploaded(k, in.reference.depth, kSize);
-    const DeviceImage<float4> rg = uploaded(k, in.reference.gradient, kSize);
+    const DeviceImage<float> rg = uploaded(k, in.reference.gradient, gradientSize(kSize));
     const DeviceImage<float> ci = uploaded(k, in.current.intensity, kSize), cz = uploaded(k, in.current.depth, kSize);
-    const DeviceImage<float4> cg = uploaded(k, in.current.gradient, kSize);
+    const DeviceImage<float> cg = uploaded(k, in.current.gradient, gradientSize(kSize));
     DeviceImage<float4> residual = poisoned<float4>(k, kSize);
-    DeviceImage<Jacobian> jacobian = poisoned<Jacobian>(k, kSize);
+    DeviceImage<float> jacobian = poisoned<float>(k, jacobianSize(kSize));
     k.residuals(residual, jacobian, {ri, rz, rg}, {ci, cz, cg}, in.camera, in.warp, in.uncertainty);
     EXPECT_TRUE(sameBits(in.residual, residual.download(), kSize.x));
     EXPECT_TRUE(sameBits(in.jacobian, jacobian.download(), kSize.x));
@@ -191,37 +191,44 @@ TEST_P(DnaSlamCpuKernels, WeightsAreThePerPixelWeight) {
   }
 }
 
-// Sums within 1e-12 relative of a plain double loop (the terms are floats; only the order of
-// additions may differ).
+// Plain double sums of per-pixel terms, and of their magnitudes: a backend's sums must be within
+// 1e-12 of the magnitudes (the terms are floats; a backend may order its additions as it likes).
 template <size_t N>
-void expectSums(const std::array<double, N>& expected, const std::array<double, N>& actual) {
-  for (size_t k = 0; k < N; ++k)
-    EXPECT_NEAR(actual[k], expected[k], 1e-12 * std::fmax(std::fabs(expected[k]), 1e-30)) << "sum " << k;
-}
+struct PlainSums {
+  std::array<double, N> sum{}, magnitude{};
+  void add(const float* terms) {
+    for (size_t k = 0; k < N; ++k) sum[k] += terms[k], magnitude[k] += std::fabs(terms[k]);
+  }
+  void expectNear(const std::array<double, N>& actual) const {
+    for (size_t k = 0; k < N; ++k) EXPECT_NEAR(actual[k], sum[k], 1e-12 * magnitude[k]) << "sum " << k;
+  }
+};
 
 TEST_P(DnaSlamCpuKernels, ScaleSumsThePerPixelTerms) {
   const Inputs in = randomInputs(rng_);
   for (const DnaWhitening& m : {in.whitening, whiteningOf({1, 0, 1}, 0)}) {
-    ScaleSums expected{};
+    PlainSums<4> expected;
     for (const float4& r : in.residual) {
       const float4 t = dna_scaleTerms(r, m);
-      expected[0] += t.x, expected[1] += t.y, expected[2] += t.z, expected[3] += t.w;
+      const float terms[4] = {t.x, t.y, t.z, t.w};
+      expected.add(terms);
     }
-    expectSums(expected, kernels_->scale(uploaded(*kernels_, in.residual, kSize), m));
+    expected.expectNear(kernels_->scale(uploaded(*kernels_, in.residual, kSize), m));
   }
 }
 
 TEST_P(DnaSlamCpuKernels, NormalEquationsSumThePerPixelTerms) {
   const Inputs in = randomInputs(rng_);
-  NormalEquations expected{};
+  PlainSums<DNA_NORMAL_TERMS> expected;
   for (size_t i = 0; i < in.residual.size(); ++i) {
     float terms[DNA_NORMAL_TERMS];
-    dna_normalTerms(in.residual[i], in.jacobian[i], in.weight[i], in.whitening, terms);
-    for (int k = 0; k < DNA_NORMAL_TERMS; ++k) expected[k] += terms[k];
+    dna_normalTerms(in.residual[i], dna_loadJacobian(&in.jacobian[i], int(in.residual.size())), in.weight[i],
+                    in.whitening, terms, 1);
+    expected.add(terms);
   }
   Kernels& k = *kernels_;
-  expectSums(expected, k.normalEquations(uploaded(k, in.residual, kSize), uploaded(k, in.jacobian, kSize),
-                                         uploaded(k, in.weight, kSize), in.whitening));
+  expected.expectNear(k.normalEquations(uploaded(k, in.residual, kSize), uploaded(k, in.jacobian, jacobianSize(kSize)),
+                                        uploaded(k, in.weight, kSize), in.whitening));
 }
 
 // Every kernel's output, and the reductions' sums, on this backend and on cpp: the same bits.
@@ -233,16 +240,16 @@ TEST_P(DnaSlamCpuKernels, SameBitsAsCpp) {
   ScaleSums scale[2];
   NormalEquations normal[2];
   std::vector<float4> residual[2];
-  std::vector<DnaJacobian> jacobian[2];
+  std::vector<float> jacobian[2];
   for (int b = 0; b < 2; ++b) {
     Kernels& k = *both[b];
     const DeviceImage<float> ri = uploaded(k, in.reference.intensity, kSize), rz = uploaded(k, in.reference.depth, kSize);
     const DeviceImage<float> ci = uploaded(k, in.current.intensity, kSize), cz = uploaded(k, in.current.depth, kSize);
-    DeviceImage<float4> rg = poisoned<float4>(k, kSize), cg = poisoned<float4>(k, kSize);
+    DeviceImage<float> rg = poisoned<float>(k, gradientSize(kSize)), cg = poisoned<float>(k, gradientSize(kSize));
     k.gradients(rg, ri, rz);
     k.gradients(cg, ci, cz);
     DeviceImage<float4> r = poisoned<float4>(k, kSize);
-    DeviceImage<Jacobian> J = poisoned<Jacobian>(k, kSize);
+    DeviceImage<float> J = poisoned<float>(k, jacobianSize(kSize));
     k.residuals(r, J, {ri, rz, rg}, {ci, cz, cg}, in.camera, in.warp, in.uncertainty);
     DeviceImage<float> weight = poisoned<float>(k, kSize);
     k.weights(weight, r, in.whitening);

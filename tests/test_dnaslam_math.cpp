@@ -59,18 +59,18 @@ LinearScene linearScene(Rng& rng) {
       c.intensity[i] = float(i0 + ix * x + iy * y);
       c.depth[i] = float(z0 + zx * (x - s.size.x / 2.0) + zy * (y - s.size.y / 2.0));
     }
-  c.gradient.resize(c.count());
-  for (unsigned y = 0; y < s.size.y; ++y)
-    for (unsigned x = 0; x < s.size.x; ++x)
-      c.gradient[x + size_t(s.size.x) * y] =
-          dna_gradientPixel(c.intensity.data(), c.depth.data(), int(s.size.x), int(s.size.y), int(x), int(y));
+  c.computeGradients();
   return s;
 }
 
 float4 residualAt(const LinearScene& s, int x, int y, const Eigen::Isometry3d& t, DnaUncertainty u, DnaJacobian& J) {
   const RandomFrame &r = s.reference, &c = s.current;
-  return dna_residualPixel(r.intensity.data(), r.depth.data(), r.gradient.data(), c.intensity.data(), c.depth.data(),
-                           c.gradient.data(), int(s.size.x), int(s.size.y), x, y, s.camera, toWarp(t), u, &J);
+  float entries[DNA_JACOBIAN_PLANES];
+  const float4 residual =
+      dna_residualPixel(r.intensity.data(), r.depth.data(), r.gradient.data(), c.intensity.data(), c.depth.data(),
+                        c.gradient.data(), int(s.size.x), int(s.size.y), x, y, s.camera, toWarp(t), u, entries, 1);
+  J = dna_loadJacobian(entries, 1);
+  return residual;
 }
 
 TEST(DnaSlamMath, JacobianMatchesFiniteDifferencesOnRandomPosesAndPixels) {
@@ -128,7 +128,7 @@ TEST(DnaSlamMath, ResidualOfIdentityWarpIsTheImageDifference) {
       EXPECT_NEAR(r.x, s.current.intensity[i] - s.reference.intensity[i], 1e-6);
       EXPECT_NEAR(r.y, s.current.depth[i] - s.reference.depth[i], 1e-5);
       // s = 1 / sigma with sigma^2 = sd(z1)^2 + sd(z2)^2 + edge^2 (|grad Z1|^2 + |grad Z2|^2).
-      const float4 g1 = s.reference.gradient[i], g2 = s.current.gradient[i];
+      const float4 g1 = s.reference.gradientAt(i), g2 = s.current.gradientAt(i);
       auto sd = [&](double z) { return 0.0005 + 0.001 * z; };
       const double variance = sd(s.reference.depth[i]) * sd(s.reference.depth[i]) +
                               sd(s.current.depth[i]) * sd(s.current.depth[i]) + g1.z * g1.z + g1.w * g1.w +
@@ -202,7 +202,7 @@ TEST(DnaSlamMath, NormalTermsAreTheWeightedNormalEquations) {
     EXPECT_NEAR(w, (5 + 2) / (5 + squaredNorm), 1e-5 * w);
 
     float terms[DNA_NORMAL_TERMS];
-    dna_normalTerms(r, J, w, m, terms);
+    dna_normalTerms(r, J, w, m, terms, 1);
     const double scaleA = A.cwiseAbs().maxCoeff(), scaleB = b.cwiseAbs().maxCoeff();
     int k = 0;
     for (int i = 0; i < 6; ++i)
@@ -213,7 +213,7 @@ TEST(DnaSlamMath, NormalTermsAreTheWeightedNormalEquations) {
     EXPECT_FLOAT_EQ(terms[DNA_NORMAL_PHOTOMETRIC], r.x * r.x);
 
     // An invalid pixel (all zeros, weight 0) adds nothing.
-    dna_normalTerms(make_float4(0, 0, 0, 0), DnaJacobian{}, 0.0f, m, terms);
+    dna_normalTerms(make_float4(0, 0, 0, 0), DnaJacobian{}, 0.0f, m, terms, 1);
     for (int n = 0; n < DNA_NORMAL_TERMS; ++n) ASSERT_EQ(terms[n], 0.0f) << n;
   }
   reportSeedOnFailure(seed);
@@ -235,7 +235,7 @@ TEST(DnaSlamMath, SolveUndoesAKnownTwist) {
       double ri = 0, rz = 0;
       for (int k = 0; k < 6; ++k) ri -= J.i[k] * truth[k], rz -= J.z[k] * truth[k];
       float terms[DNA_NORMAL_TERMS];
-      dna_normalTerms(make_float4(float(ri), float(rz), 1.0f, 1.0f), J, 1.0f, m, terms);
+      dna_normalTerms(make_float4(float(ri), float(rz), 1.0f, 1.0f), J, 1.0f, m, terms, 1);
       for (int n = 0; n < DNA_NORMAL_TERMS; ++n) sums[n] += terms[n];
     }
     double pose[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};

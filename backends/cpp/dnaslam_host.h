@@ -51,33 +51,47 @@ class HostKernels : public Kernels {
     });
   }
 
-  void gradients(DeviceImage<float4>& gradient, const DeviceImage<float>& intensity,
+  // Interior pixels read their neighbours directly (contiguous loads, so the row vectorises); the
+  // image's border pixels go through dna_gradientPixel's clamped reads. Both compute dna_gradientOf.
+  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
                  const DeviceImage<float>& depth) override {
-    float4* out = hostData(gradient);
-    const float *i = hostData(intensity), *z = hostData(depth);
-    const int w = int(gradient.size().x), h = int(gradient.size().y);
-    loop_.forEach(h, [&](int y) {
-      for (int x = 0; x < w; ++x) out[x + w * y] = dna_gradientPixel(i, z, w, h, x, y);
+    float* out = hostData(gradient);
+    const float *in = hostData(intensity), *z = hostData(depth);
+    const int w = int(intensity.size().x), h = int(intensity.size().y), n = w * h;
+    loop_.forEach(h, [=](int y) {
+      if (y == 0 || y == h - 1) {
+        for (int x = 0; x < w; ++x) dna_storeGradient(out, n, x + w * y, dna_gradientPixel(in, z, w, h, x, y));
+        return;
+      }
+      dna_storeGradient(out, n, w * y, dna_gradientPixel(in, z, w, h, 0, y));
+#pragma omp simd
+      for (int i = w * y + 1; i < w * y + w - 1; ++i)
+        dna_storeGradient(out, n, i,
+                          dna_gradientOf(in[i], in[i - 1], in[i + 1], in[i - w], in[i + w], z[i], z[i - 1], z[i + 1],
+                                         z[i - w], z[i + w], 1, 1, 1, 1));
+      dna_storeGradient(out, n, w * y + w - 1, dna_gradientPixel(in, z, w, h, w - 1, y));
     });
   }
 
-  void residuals(DeviceImage<float4>& residual, DeviceImage<Jacobian>& jacobian, const LevelImages& reference,
+  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
                  const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
                  const DnaUncertainty& uncertainty) override {
     float4* out = hostData(residual);
-    Jacobian* J = hostData(jacobian);
+    float* J = hostData(jacobian);
     const float *refIntensity = hostData(reference.intensity), *refDepth = hostData(reference.depth);
     const float *intensity = hostData(current.intensity), *depth = hostData(current.depth);
-    const float4 *refGradient = hostData(reference.gradient), *gradient = hostData(current.gradient);
+    const float *refGradient = hostData(reference.gradient), *gradient = hostData(current.gradient);
     const int w = int(residual.size().x), h = int(residual.size().y);
-    const DnaCamera k = camera;
-    const DnaWarp T = warp;
-    const DnaUncertainty u = uncertainty;
-    loop_.forEach(h, [&](int y) {
+    loop_.forEach(h, [=, &camera, &warp, &uncertainty](int y) {
+      // Local copies: GCC does not vectorise a loop that copies a struct argument from a closure.
+      const DnaCamera k = camera;
+      const DnaWarp T = warp;
+      const DnaUncertainty u = uncertainty;
+#pragma omp simd
       for (int x = 0; x < w; ++x) {
         const int i = x + w * y;
         out[i] = dna_residualPixel(refIntensity, refDepth, refGradient, intensity, depth, gradient, w, h, x, y, k, T,
-                                   u, &J[i]);
+                                   u, J + i, w * h);
       }
     });
   }
@@ -98,38 +112,64 @@ class HostKernels : public Kernels {
     const int w = int(residual.size().x), h = int(residual.size().y);
     const DnaWhitening m = whitening;
     scaleRows_.resize(size_t(h));
-    loop_.forEach(h, [&](int y) {
-      ScaleSums sums{};
-      for (int i = w * y; i < w * (y + 1); ++i) {
-        const float4 t = dna_scaleTerms(r[i], m);
-        sums[0] += t.x, sums[1] += t.y, sums[2] += t.z, sums[3] += t.w;
-      }
-      scaleRows_[size_t(y)] = sums;
+    ScaleSums* rows = scaleRows_.data();
+    loop_.forEach(h, [=](int y) {
+      rows[y] = sumRow<4>(w, [=](int x, float* __restrict terms, int stride) {
+        const float4 t = dna_scaleTerms(r[x + w * y], m);
+        terms[0] = t.x, terms[stride] = t.y, terms[2 * stride] = t.z, terms[3 * stride] = t.w;
+      });
     });
     return inRowOrder(scaleRows_);
   }
 
-  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<Jacobian>& jacobian,
+  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
                                   const DeviceImage<float>& weight, const DnaWhitening& whitening) override {
     const float4* r = hostData(residual);
-    const Jacobian* J = hostData(jacobian);
+    const float* J = hostData(jacobian);
     const float* wt = hostData(weight);
     const int w = int(residual.size().x), h = int(residual.size().y);
     const DnaWhitening m = whitening;
     normalRows_.resize(size_t(h));
-    loop_.forEach(h, [&](int y) {
-      NormalEquations sums{};
-      for (int i = w * y; i < w * (y + 1); ++i) {
-        float terms[DNA_NORMAL_TERMS];
-        dna_normalTerms(r[i], J[i], wt[i], m, terms);
-        for (int k = 0; k < DNA_NORMAL_TERMS; ++k) sums[size_t(k)] += terms[k];
-      }
-      normalRows_[size_t(y)] = sums;
+    NormalEquations* rows = normalRows_.data();
+    loop_.forEach(h, [=](int y) {
+      rows[y] = sumRow<DNA_NORMAL_TERMS>(w, [=](int x, float* __restrict terms, int stride) {
+        const int i = x + w * y;
+        dna_normalTerms(r[i], dna_loadJacobian(J + i, w * h), wt[i], m, terms, stride);
+      });
     });
     return inRowOrder(normalRows_);
   }
 
  private:
+  // The sum over a w-pixel row of each of the N per-pixel terms that terms(x, out, stride) writes
+  // (term k of pixel x in out[k * stride]): pixels in
+  // blocks of kLanes, one block's terms computed in SIMD lanes, each lane summing its pixels in
+  // double; the tail adds to lane 0; then the lanes in order. A fixed order for a given width, so
+  // that the result does not depend on the thread that runs the row.
+  static constexpr int kLanes = 16;
+  template <int N, class Terms>
+  static std::array<double, N> sumRow(int w, Terms&& terms) {
+    double lanes[N][kLanes] = {};
+    int x0 = 0;
+    for (; x0 + kLanes <= w; x0 += kLanes) {
+      float block[N][kLanes];
+#pragma omp simd
+      for (int l = 0; l < kLanes; ++l) terms(x0 + l, &block[0][l], kLanes);
+      for (int k = 0; k < N; ++k)
+#pragma omp simd
+        for (int l = 0; l < kLanes; ++l) lanes[k][l] += block[k][l];
+    }
+    for (int x = x0; x < w; ++x) {
+      float t[N];
+      terms(x, t, 1);
+      for (int k = 0; k < N; ++k) lanes[k][0] += t[k];
+    }
+    std::array<double, N> sums{};
+    for (int k = 0; k < N; ++k)
+      for (int l = 0; l < kLanes; ++l) sums[size_t(k)] += lanes[k][l];
+    return sums;
+  }
+
   template <size_t N>
   static std::array<double, N> inRowOrder(const std::vector<std::array<double, N>>& rows) {
     std::array<double, N> total{};

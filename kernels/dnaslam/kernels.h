@@ -47,18 +47,19 @@ inline constexpr std::array<const char*, kStageCount> kStages = {{"preprocessing
 
 // Image types (all cross host/device as they are: floats, float4 and float arrays only).
 //   intensity, depth: float (depth in metres, 0 = no reading)
-//   gradient: float4 (dI/dx, dI/dy, dZ/dx, dZ/dy) per pixel
+//   gradient: float, w x 4 h: the 4 planes of math.h's DNA_GRADIENT_PLANES (gradientSize)
 //   residual: float4 (r_I, r_Z, s, valid) per reference pixel (math.h)
-//   Jacobian: DnaJacobian per reference pixel
+//   Jacobian: float, w x 12 h: the 12 planes of math.h's DNA_JACOBIAN_PLANES (jacobianSize)
 //   weight: float per reference pixel
-using Jacobian = DnaJacobian;
-static_assert(sizeof(Jacobian) == 48 && sizeof(float4) == 16, "image types lay out the same on every backend");
+static_assert(sizeof(float4) == 16, "image types lay out the same on every backend");
+inline uint2 gradientSize(uint2 size) { return {size.x, DNA_GRADIENT_PLANES * size.y}; }
+inline uint2 jacobianSize(uint2 size) { return {size.x, DNA_JACOBIAN_PLANES * size.y}; }
 
 // One pyramid level of a frame, as the residuals kernel reads it.
 struct LevelImages {
   const DeviceImage<float>& intensity;
   const DeviceImage<float>& depth;
-  const DeviceImage<float4>& gradient;
+  const DeviceImage<float>& gradient;
 };
 
 // Sums over an image: the scale kernel's (w r_I^2, w r_I r~_Z, w r~_Z^2, valid pixels) and the
@@ -83,10 +84,10 @@ class Kernels : public SetKernels {
   // The next coarser level: 2x2 means of intensity, of valid depths (out images are half size).
   virtual void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
                        const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) = 0;
-  virtual void gradients(DeviceImage<float4>& gradient, const DeviceImage<float>& intensity,
+  virtual void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
                          const DeviceImage<float>& depth) = 0;
   // Residual and Jacobian of every reference pixel under warp (reference -> current camera).
-  virtual void residuals(DeviceImage<float4>& residual, DeviceImage<Jacobian>& jacobian, const LevelImages& reference,
+  virtual void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
                          const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
                          const DnaUncertainty& uncertainty) = 0;
   // Each pixel's robust weight under the whitening (dna_weightPixel).
@@ -95,7 +96,7 @@ class Kernels : public SetKernels {
   // One step of the scale estimate: the sums of dna_scaleTerms over the image.
   virtual ScaleSums scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) = 0;
   // The sums of dna_normalTerms over the image.
-  virtual NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<Jacobian>& jacobian,
+  virtual NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
                                           const DeviceImage<float>& weight, const DnaWhitening& whitening) = 0;
 };
 

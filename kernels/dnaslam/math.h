@@ -36,7 +36,7 @@
 #ifndef SLAMPERF_DNASLAM_MATH_H
 #define SLAMPERF_DNASLAM_MATH_H
 
-#if !defined(__OPENCL_VERSION__)
+#if !defined(__OPENCL_C_VERSION__) && !defined(__OPENCL_VERSION__)
 #include "common/portable.h"
 #endif
 
@@ -78,6 +78,13 @@ typedef struct DnaWhitening {
 // A residual pixel is a float4: (r_I, r_Z, s, valid), valid 1 or 0; an invalid pixel is all 0 and so
 // is its Jacobian, so that reductions may add every pixel.
 
+// A gradient image holds dna_gradientPixel's 4 values in planes (dI/dx, dI/dy, dZ/dx, dZ/dy: value k
+// of pixel i at k * pixels + i), as a Jacobian image holds each pixel's 12 entries: entry k (the photometric row's 6, then
+// the geometric row's) of pixel i at k * pixels + i, so that a loop over pixels reads and writes
+// every entry contiguously (in SIMD lanes on a CPU, coalesced on a GPU).
+#define DNA_GRADIENT_PLANES 4
+#define DNA_JACOBIAN_PLANES 12
+
 // The normal equations' sums (dna_normalTerms): [0..20] the upper triangle of sum w E^T E
 // (row-major), [21..26] sum w E^T e, [27] sum w |e|^2, [28] valid pixels, [29] sum of r_I^2 over them.
 #define DNA_NORMAL_TERMS 30
@@ -91,38 +98,48 @@ typedef struct DnaWhitening {
 
 // ---- small helpers ----
 
-// v clamped to [lo, hi] by selects (they vectorise on CPUs); NaN gives lo.
-SLAMPERF_HD float dna_clamp(float v, float lo, float hi) { return v > lo ? (v < hi ? v : hi) : lo; }
+// Selects, where GCC calls libm for fminf and fmaxf and then does not vectorise a loop.
+// The larger of v and lo (NaN gives lo), the smaller of v and hi.
+SLAMPERF_FN float dna_atLeast(float v, float lo) { return v > lo ? v : lo; }
+SLAMPERF_FN float dna_atMost(float v, float hi) { return v < hi ? v : hi; }
+// v clamped to [lo, hi]; NaN gives lo.
+SLAMPERF_FN float dna_clamp(float v, float lo, float hi) { return dna_atMost(dna_atLeast(v, lo), hi); }
 
-SLAMPERF_HD float dna_bilinear(float v00, float v10, float v01, float v11, float ax, float ay) {
+SLAMPERF_FN float dna_bilinear(float v00, float v10, float v01, float v11, float ax, float ay) {
   return (1.0f - ay) * ((1.0f - ax) * v00 + ax * v10) + ay * ((1.0f - ax) * v01 + ax * v11);
+}
+
+// The bilinear interpolation of image[j .. j + 1, j + width .. j + width + 1] (a pixel and its right,
+// lower and lower right neighbours) at (ax, ay) from the first.
+SLAMPERF_FN float dna_bilinearAt(SLAMPERF_GLOBAL const float* image, int j, int width, float ax, float ay) {
+  return dna_bilinear(image[j], image[j + 1], image[j + width], image[j + width + 1], ax, ay);
 }
 
 // ---- preprocessing ----
 
 // Intensity in [0, 1] of an 8-bit RGB pixel: ITU-R BT.601 luma, as OpenCV's RGB2GRAY.
-SLAMPERF_HD float dna_intensity(SLAMPERF_GLOBAL const unsigned char* rgb, int pixel) {
+SLAMPERF_FN float dna_intensity(SLAMPERF_GLOBAL const unsigned char* rgb, int pixel) {
   const float r = rgb[3 * pixel], g = rgb[3 * pixel + 1], b = rgb[3 * pixel + 2];
   return (0.299f * r + 0.587f * g + 0.114f * b) * (1.0f / 255.0f);
 }
 
 // Depth in metres, 0 (no reading) outside [minDepth, maxDepth].
-SLAMPERF_HD float dna_depthMetres(SLAMPERF_GLOBAL const unsigned short* depthMm, int pixel, float minDepth,
+SLAMPERF_FN float dna_depthMetres(SLAMPERF_GLOBAL const unsigned short* depthMm, int pixel, float minDepth,
                                   float maxDepth) {
   const float z = depthMm[pixel] / 1000.0f;
-  return (z >= minDepth) & (z <= maxDepth) ? z : 0.0f;
+  return ((z >= minDepth) & (z <= maxDepth)) ? z : 0.0f;
 }
 
 // ---- pyramid: pixel (x, y) of the half-size level is the 2x2 block at (2x, 2y) ----
 
-SLAMPERF_HD float dna_downsampleIntensity(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
+SLAMPERF_FN float dna_downsampleIntensity(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
   const int i = 2 * x + inWidth * 2 * y;
   return 0.25f * ((in[i] + in[i + 1]) + (in[i + inWidth] + in[i + inWidth + 1]));
 }
 
 // The mean of the block's valid depths (0 where it has none), as DVO: an edge block gets a depth
 // between foreground and background, which is what dna's |grad Z| term is there for.
-SLAMPERF_HD float dna_downsampleDepth(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
+SLAMPERF_FN float dna_downsampleDepth(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
   const int i = 2 * x + inWidth * 2 * y;
   const float a = in[i], b = in[i + 1], c = in[i + inWidth], d = in[i + inWidth + 1];
   const float sum = (a + b) + (c + d);
@@ -134,46 +151,62 @@ SLAMPERF_HD float dna_downsampleDepth(SLAMPERF_GLOBAL const float* in, int inWid
 
 // A derivative along one axis from the samples before, at and after the pixel, each neighbour used
 // only where it exists (and, for depth, is valid): central when both are, one-sided when one is.
-SLAMPERF_HD float dna_derivative(float before, int haveBefore, float centre, float after, int haveAfter) {
+SLAMPERF_FN float dna_derivative(float before, int haveBefore, float centre, float after, int haveAfter) {
   return (haveBefore & haveAfter) ? 0.5f * (after - before)
          : haveAfter              ? after - centre
          : haveBefore             ? centre - before
                                   : 0.0f;
 }
 
-// (dI/dx, dI/dy, dZ/dx, dZ/dy) per pixel of this level; the depth derivatives are 0 where the pixel
-// has no depth.
-SLAMPERF_HD float4 dna_gradientPixel(SLAMPERF_GLOBAL const float* intensity, SLAMPERF_GLOBAL const float* depth,
+// (dI/dx, dI/dy, dZ/dx, dZ/dy) of a pixel from its own and its 4 neighbours' intensity and depth,
+// has* saying which neighbours exist; the depth derivatives are 0 where the pixel has no depth.
+SLAMPERF_FN float4 dna_gradientOf(float i, float iLeft, float iRight, float iUp, float iDown, float z, float zLeft,
+                                  float zRight, float zUp, float zDown, int hasLeft, int hasRight, int hasUp,
+                                  int hasDown) {
+  const float ix = dna_derivative(iLeft, hasLeft, i, iRight, hasRight);
+  const float iy = dna_derivative(iUp, hasUp, i, iDown, hasDown);
+  const float zx = dna_derivative(zLeft, hasLeft & (zLeft > 0), z, zRight, hasRight & (zRight > 0));
+  const float zy = dna_derivative(zUp, hasUp & (zUp > 0), z, zDown, hasDown & (zDown > 0));
+  return make_float4(ix, iy, z > 0 ? zx : 0.0f, z > 0 ? zy : 0.0f);
+}
+
+// Writes a pixel's gradient into a gradient image (pixels per plane).
+SLAMPERF_FN void dna_storeGradient(SLAMPERF_GLOBAL float* planes, int pixels, int i, float4 g) {
+  planes[i] = g.x;
+  planes[pixels + i] = g.y;
+  planes[2 * pixels + i] = g.z;
+  planes[3 * pixels + i] = g.w;
+}
+
+// dna_gradientOf for pixel (x, y) of this level's images.
+SLAMPERF_FN float4 dna_gradientPixel(SLAMPERF_GLOBAL const float* intensity, SLAMPERF_GLOBAL const float* depth,
                                      int width, int height, int x, int y) {
   const int i = x + width * y;
   const int hasLeft = x > 0, hasRight = x < width - 1, hasUp = y > 0, hasDown = y < height - 1;
   const int left = hasLeft ? i - 1 : i, right = hasRight ? i + 1 : i;
   const int up = hasUp ? i - width : i, down = hasDown ? i + width : i;
-  const float ix = dna_derivative(intensity[left], hasLeft, intensity[i], intensity[right], hasRight);
-  const float iy = dna_derivative(intensity[up], hasUp, intensity[i], intensity[down], hasDown);
-  const float z = depth[i];
-  const float zx =
-      dna_derivative(depth[left], hasLeft & (depth[left] > 0), z, depth[right], hasRight & (depth[right] > 0));
-  const float zy = dna_derivative(depth[up], hasUp & (depth[up] > 0), z, depth[down], hasDown & (depth[down] > 0));
-  return make_float4(ix, iy, z > 0 ? zx : 0.0f, z > 0 ? zy : 0.0f);
+  return dna_gradientOf(intensity[i], intensity[left], intensity[right], intensity[up], intensity[down], depth[i],
+                        depth[left], depth[right], depth[up], depth[down], hasLeft, hasRight, hasUp, hasDown);
 }
 
 // ---- residuals ----
 
 // The Jacobian row (b, q x b) of a residual whose derivative with respect to the warped point q is
 // b: dq / d delta = [I | -[q]x] for q <- exp(delta) q, and b^T (-[q]x) w = (q x b) . w.
-SLAMPERF_HD void dna_jacobianRow(float bx, float by, float bz, float qx, float qy, float qz, float* row) {
+// Entry k of the row goes to row[k * stride].
+SLAMPERF_FN void dna_jacobianRow(float bx, float by, float bz, float qx, float qy, float qz,
+                                 SLAMPERF_GLOBAL float* row, int stride) {
   row[0] = bx;
-  row[1] = by;
-  row[2] = bz;
-  row[3] = qy * bz - qz * by;
-  row[4] = qz * bx - qx * bz;
-  row[5] = qx * by - qy * bx;
+  row[stride] = by;
+  row[2 * stride] = bz;
+  row[3 * stride] = qy * bz - qz * by;
+  row[4 * stride] = qz * bx - qx * bz;
+  row[5 * stride] = qx * by - qy * bx;
 }
 
 // dna's s_x = 1 / sigma_x for reference depth z1 with depth gradient (z1x, z1y) and the current
 // frame's depth z2 and gradient (z2x, z2y) at x' (see the top of this file).
-SLAMPERF_HD float dna_geometricScale(DnaUncertainty u, float z1, float z1x, float z1y, float z2, float z2x,
+SLAMPERF_FN float dna_geometricScale(DnaUncertainty u, float z1, float z1x, float z1y, float z2, float z2x,
                                      float z2y) {
   const float sd1 = u.sigma0 + u.sigma1 * z1, sd2 = u.sigma0 + u.sigma1 * z2;
   const float slope = (z1x * z1x + z1y * z1y) + (z2x * z2x + z2y * z2y);
@@ -182,22 +215,26 @@ SLAMPERF_HD float dna_geometricScale(DnaUncertainty u, float z1, float z1x, floa
 }
 
 // The residual of reference pixel (x, y) (all images of this level, width x height) under the
-// warp, and its Jacobian in *J. Valid where the pixel has depth, its warped point lies in front of
+// warp, and its Jacobian's entry k in jacobian[k * stride] (a Jacobian image: the pixel's first
+// entry and the plane size; a single DnaJacobian: its i, stride 1). Valid where the pixel has depth, its warped point lies in front of
 // the current camera and projects inside the image with depth at all four of its bilinear
 // samples. Written without early exits (every lookup happens at a clamped, always readable pixel)
 // so that CPU loops over a row vectorise; invalid pixels give zeros.
-SLAMPERF_HD float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, SLAMPERF_GLOBAL const float* refDepth,
-                                     SLAMPERF_GLOBAL const float4* refGradient,
+SLAMPERF_FN float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, SLAMPERF_GLOBAL const float* refDepth,
+                                     SLAMPERF_GLOBAL const float* refGradient,
                                      SLAMPERF_GLOBAL const float* intensity, SLAMPERF_GLOBAL const float* depth,
-                                     SLAMPERF_GLOBAL const float4* gradient, int width, int height, int x, int y,
-                                     DnaCamera k, DnaWarp T, DnaUncertainty u, DnaJacobian* J) {
+                                     SLAMPERF_GLOBAL const float* gradient, int width, int height, int x, int y,
+                                     DnaCamera k, DnaWarp T, DnaUncertainty u, SLAMPERF_GLOBAL float* jacobian,
+                                     int stride) {
   const int i = x + width * y;
   const float z1 = refDepth[i];
   const float px = ((float)x - k.cx) * (1.0f / k.fx) * z1, py = ((float)y - k.cy) * (1.0f / k.fy) * z1;
   const float qx = (T.r[0] * px + T.r[1] * py) + T.r[2] * z1 + T.t[0];
   const float qy = (T.r[3] * px + T.r[4] * py) + T.r[5] * z1 + T.t[1];
   const float qz = (T.r[6] * px + T.r[7] * py) + T.r[8] * z1 + T.t[2];
-  const float invZ = 1.0f / qz;
+  // Clamped, so that every intermediate of an invalid pixel stays finite and its zeroing below (a
+  // multiplication by 0) gives zeros.
+  const float invZ = 1.0f / dna_atLeast(qz, DNA_MIN_WARPED_DEPTH);
   const float fxz = k.fx * invZ, fyz = k.fy * invZ;
   const float u0 = fxz * qx + k.cx, v0 = fyz * qy + k.cy;
   const float maxU = (float)(width - 2), maxV = (float)(height - 2);
@@ -205,51 +242,57 @@ SLAMPERF_HD float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, 
   // Bilinear samples around x' (clamped: read whether inside or not, used only when inside).
   const float cu = dna_clamp(u0, 0.0f, maxU), cv = dna_clamp(v0, 0.0f, maxV);
   const int x0 = (int)cu, y0 = (int)cv;
-  const float ax = inside ? u0 - (float)x0 : 0.0f, ay = inside ? v0 - (float)y0 : 0.0f;
+  const float ax = dna_clamp(u0 - (float)x0, 0.0f, 1.0f), ay = dna_clamp(v0 - (float)y0, 0.0f, 1.0f);
   const int j = x0 + width * y0;
   const float z00 = depth[j], z10 = depth[j + 1], z01 = depth[j + width], z11 = depth[j + width + 1];
-  const int valid = inside & (z00 > 0) & (z10 > 0) & (z01 > 0) & (z11 > 0);
-  const float i2 = dna_bilinear(intensity[j], intensity[j + 1], intensity[j + width], intensity[j + width + 1], ax, ay);
+  const float valid = (float)(inside & (z00 > 0) & (z10 > 0) & (z01 > 0) & (z11 > 0));
+  const float i2 = dna_bilinearAt(intensity, j, width, ax, ay);
   const float z2 = dna_bilinear(z00, z10, z01, z11, ax, ay);
-  const float4 g00 = gradient[j], g10 = gradient[j + 1], g01 = gradient[j + width], g11 = gradient[j + width + 1];
-  const float gix = dna_bilinear(g00.x, g10.x, g01.x, g11.x, ax, ay);
-  const float giy = dna_bilinear(g00.y, g10.y, g01.y, g11.y, ax, ay);
-  const float gzx = dna_bilinear(g00.z, g10.z, g01.z, g11.z, ax, ay);
-  const float gzy = dna_bilinear(g00.w, g10.w, g01.w, g11.w, ax, ay);
+  const int pixels = width * height;
+  const float gix = dna_bilinearAt(gradient, j, width, ax, ay);
+  const float giy = dna_bilinearAt(gradient + pixels, j, width, ax, ay);
+  const float gzx = dna_bilinearAt(gradient + 2 * pixels, j, width, ax, ay);
+  const float gzy = dna_bilinearAt(gradient + 3 * pixels, j, width, ax, ay);
 
   // d r_I / d q = grad I2 . d pi / d q, d pi / d q = [fx/qz 0 -fx qx/qz^2; 0 fy/qz -fy qy/qz^2];
-  // d r_Z / d q the same with grad Z2, minus d q_z / d q = (0, 0, 1).
-  const float aix = gix * fxz, aiy = giy * fyz, aiz = -(aix * qx + aiy * qy) * invZ;
-  const float azx = gzx * fxz, azy = gzy * fyz, azz = -(azx * qx + azy * qy) * invZ - 1.0f;
-  float rowI[6], rowZ[6];
-  dna_jacobianRow(aix, aiy, aiz, qx, qy, qz, rowI);
-  dna_jacobianRow(azx, azy, azz, qx, qy, qz, rowZ);
-  for (int n = 0; n < 6; ++n) {
-    J->i[n] = valid ? rowI[n] : 0.0f;
-    J->z[n] = valid ? rowZ[n] : 0.0f;
+  // d r_Z / d q the same with grad Z2, minus d q_z / d q = (0, 0, 1). Multiplied by `valid`, so that
+  // an invalid pixel's rows are zeros.
+  const float aix = valid * (gix * fxz), aiy = valid * (giy * fyz);
+  const float azx = valid * (gzx * fxz), azy = valid * (gzy * fyz);
+  const float wx = valid * qx, wy = valid * qy, wz = valid * qz;
+  dna_jacobianRow(aix, aiy, -(aix * qx + aiy * qy) * invZ, wx, wy, wz, jacobian, stride);
+  dna_jacobianRow(azx, azy, -(azx * qx + azy * qy) * invZ - valid, wx, wy, wz, jacobian + 6 * stride, stride);
+  const float s = dna_geometricScale(u, z1, refGradient[2 * pixels + i], refGradient[3 * pixels + i], z2, gzx, gzy);
+  return make_float4(valid * (i2 - refIntensity[i]), valid * (z2 - qz), valid * s, valid);
+}
+
+// The Jacobian whose entry k is at jacobian[k * stride] (as dna_residualPixel writes it).
+SLAMPERF_FN DnaJacobian dna_loadJacobian(SLAMPERF_GLOBAL const float* jacobian, int stride) {
+  DnaJacobian J;
+  SLAMPERF_UNROLL_LOOP
+  for (int k = 0; k < 6; ++k) {
+    J.i[k] = jacobian[k * stride];
+    J.z[k] = jacobian[(6 + k) * stride];
   }
-  const float4 g1 = refGradient[i];
-  const float s = dna_geometricScale(u, z1, g1.z, g1.w, z2, gzx, gzy);
-  return make_float4(valid ? i2 - refIntensity[i] : 0.0f, valid ? z2 - qz : 0.0f, valid ? s : 0.0f,
-                     valid ? 1.0f : 0.0f);
+  return J;
 }
 
 // ---- weights and scale ----
 
 // e = M^T (r_I, s r_Z): the whitened residual of a residual pixel.
-SLAMPERF_HD float2 dna_whitened(float4 r, DnaWhitening m) {
+SLAMPERF_FN float2 dna_whitened(float4 r, DnaWhitening m) {
   const float rz = r.z * r.y;
   return make_float2(m.m11 * r.x + m.m21 * rz, m.m22 * rz);
 }
 
 // The bivariate Student-t weight (nu + 2) / (nu + |e|^2), the fixed point of its maximum-likelihood
 // equations (Kerl et al. 2013); 1 without robust weights (nu <= 0).
-SLAMPERF_HD float dna_studentTWeight(float squaredNorm, float nu) {
+SLAMPERF_FN float dna_studentTWeight(float squaredNorm, float nu) {
   return nu > 0 ? (nu + 2.0f) / (nu + squaredNorm) : 1.0f;
 }
 
 // A residual pixel's robust weight w_x under Sigma (0 where invalid).
-SLAMPERF_HD float dna_weightPixel(float4 r, DnaWhitening m) {
+SLAMPERF_FN float dna_weightPixel(float4 r, DnaWhitening m) {
   const float2 e = dna_whitened(r, m);
   return r.w > 0 ? dna_studentTWeight(e.x * e.x + e.y * e.y, m.nu) : 0.0f;
 }
@@ -257,7 +300,7 @@ SLAMPERF_HD float dna_weightPixel(float4 r, DnaWhitening m) {
 // One pixel's terms of the covariance update Sigma' = sum_x w_x r~ r~^T / n, w_x under the current
 // Sigma (the iteratively re-weighted estimate of the t-distribution's scale matrix; with nu <= 0 it
 // is the sample covariance, in one pass): (w r_I^2, w r_I r~_Z, w r~_Z^2, valid).
-SLAMPERF_HD float4 dna_scaleTerms(float4 r, DnaWhitening m) {
+SLAMPERF_FN float4 dna_scaleTerms(float4 r, DnaWhitening m) {
   const float w = dna_weightPixel(r, m);
   const float rz = r.z * r.y;
   return make_float4(w * r.x * r.x, w * r.x * rz, w * rz * rz, r.w);
@@ -265,9 +308,11 @@ SLAMPERF_HD float4 dna_scaleTerms(float4 r, DnaWhitening m) {
 
 // ---- normal equations ----
 
-// One pixel's terms of the normal equations (see DNA_NORMAL_TERMS) with weight w: out[0..29].
-SLAMPERF_HD void dna_normalTerms(float4 r, DnaJacobian J, float w, DnaWhitening m, float* out) {
+// One pixel's terms of the normal equations (see DNA_NORMAL_TERMS) with weight w: term k in
+// out[k * stride] (a CPU loop puts a block of pixels' terms side by side, one SIMD lane each).
+SLAMPERF_FN void dna_normalTerms(float4 r, DnaJacobian J, float w, DnaWhitening m, float* out, int stride) {
   float e1[6], e2[6], we1[6], we2[6];
+  SLAMPERF_UNROLL_LOOP
   for (int a = 0; a < 6; ++a) {
     const float sz = r.z * J.z[a];
     e1[a] = m.m11 * J.i[a] + m.m21 * sz;
@@ -277,12 +322,15 @@ SLAMPERF_HD void dna_normalTerms(float4 r, DnaJacobian J, float w, DnaWhitening 
   }
   const float2 e = dna_whitened(r, m);
   int n = 0;
+  SLAMPERF_UNROLL_LOOP
   for (int a = 0; a < 6; ++a)
-    for (int b = a; b < 6; ++b) out[n++] = we1[a] * e1[b] + we2[a] * e2[b];
-  for (int a = 0; a < 6; ++a) out[DNA_NORMAL_RHS + a] = we1[a] * e.x + we2[a] * e.y;
-  out[DNA_NORMAL_ERROR] = w * (e.x * e.x + e.y * e.y);
-  out[DNA_NORMAL_VALID] = r.w;
-  out[DNA_NORMAL_PHOTOMETRIC] = r.w * (r.x * r.x);
+    SLAMPERF_UNROLL_LOOP
+    for (int b = a; b < 6; ++b, ++n) out[n * stride] = we1[a] * e1[b] + we2[a] * e2[b];
+  SLAMPERF_UNROLL_LOOP
+  for (int a = 0; a < 6; ++a) out[(DNA_NORMAL_RHS + a) * stride] = we1[a] * e.x + we2[a] * e.y;
+  out[DNA_NORMAL_ERROR * stride] = w * (e.x * e.x + e.y * e.y);
+  out[DNA_NORMAL_VALID * stride] = r.w;
+  out[DNA_NORMAL_PHOTOMETRIC * stride] = r.w * (r.x * r.x);
 }
 
 SLAMPERF_NAMESPACE_END

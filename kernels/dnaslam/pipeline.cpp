@@ -71,9 +71,10 @@ Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intr
   for (int l = 0; l < levels; ++l) {
     const uint2 size = {inputSize.x >> l, inputSize.y >> l};
     for (Frame& frame : frames_)
-      frame.push_back({DeviceImage<float>(dev, size), DeviceImage<float>(dev, size), DeviceImage<float4>(dev, size)});
+      frame.push_back(
+          {DeviceImage<float>(dev, size), DeviceImage<float>(dev, size), DeviceImage<float>(dev, gradientSize(size))});
     residual_.emplace_back(dev, size);
-    jacobian_.emplace_back(dev, size);
+    jacobian_.emplace_back(dev, jacobianSize(size));
     weight_.emplace_back(dev, size);
   }
 }

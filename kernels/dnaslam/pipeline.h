@@ -49,7 +49,7 @@ class Pipeline {
  private:
   struct Level {
     DeviceImage<float> intensity, depth;
-    DeviceImage<float4> gradient;
+    DeviceImage<float> gradient;
     LevelImages images() const { return {intensity, depth, gradient}; }
   };
   using Frame = std::vector<Level>;  // [0] is the finest
@@ -81,7 +81,7 @@ class Pipeline {
   Frame frames_[2];  // the reference and the current frame, by turns
   int reference_ = 0;
   std::vector<DeviceImage<float4>> residual_;
-  std::vector<DeviceImage<Jacobian>> jacobian_;
+  std::vector<DeviceImage<float>> jacobian_;
   std::vector<DeviceImage<float>> weight_;
 
   Eigen::Isometry3d pose_ = Eigen::Isometry3d::Identity();           // camera -> world, last frame
