@@ -82,7 +82,7 @@ struct Inputs {
   RandomFrame reference, current;
   DnaCamera camera = cameraFor(kSize);
   DnaWarp warp;
-  DnaUncertainty uncertainty{0.0005f, 0.001f, 1.0f, 1};
+  DnaUncertainty uncertainty{0.0005f, 0.001f, 0.0f, 1.0f, 1};
   std::vector<float4> residual;
   std::vector<float> jacobian;  // DNA_JACOBIAN_PLANES planes
   std::vector<float> weight;

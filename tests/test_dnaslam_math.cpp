@@ -76,7 +76,7 @@ float4 residualAt(const LinearScene& s, int x, int y, const Eigen::Isometry3d& t
 TEST(DnaSlamMath, JacobianMatchesFiniteDifferencesOnRandomPosesAndPixels) {
   const uint64_t seed = testSeed();
   Rng rng(seed);
-  const DnaUncertainty u{0.0005f, 0.001f, 1.0f, 0};
+  const DnaUncertainty u{0.0005f, 0.001f, 0.0f, 1.0f, 0};
   int checked = 0;
   for (int scene = 0; scene < 10; ++scene) {
     const LinearScene s = linearScene(rng);
@@ -118,7 +118,7 @@ TEST(DnaSlamMath, ResidualOfIdentityWarpIsTheImageDifference) {
   const uint64_t seed = testSeed();
   Rng rng(seed);
   const LinearScene s = linearScene(rng);
-  const DnaUncertainty u{0.0005f, 0.001f, 1.0f, 1};
+  const DnaUncertainty u{0.0005f, 0.001f, 0.002f, 1.0f, 1};
   for (int y = 1; y < int(s.size.y) - 1; y += 7)
     for (int x = 1; x < int(s.size.x) - 1; x += 5) {
       DnaJacobian J;
@@ -127,9 +127,9 @@ TEST(DnaSlamMath, ResidualOfIdentityWarpIsTheImageDifference) {
       ASSERT_EQ(r.w, 1.0f);
       EXPECT_NEAR(r.x, s.current.intensity[i] - s.reference.intensity[i], 1e-6);
       EXPECT_NEAR(r.y, s.current.depth[i] - s.reference.depth[i], 1e-5);
-      // s = 1 / sigma with sigma^2 = sd(z1)^2 + sd(z2)^2 + edge^2 (|grad Z1|^2 + |grad Z2|^2).
+      // s = 1 / sigma with sigma^2 = sd(z1)^2 + sd(z2)^2 + edge^2 (|grad Z1|^2 + |grad Z2|^2), edge 1.
       const float4 g1 = s.reference.gradientAt(i), g2 = s.current.gradientAt(i);
-      auto sd = [&](double z) { return 0.0005 + 0.001 * z; };
+      auto sd = [&](double z) { return 0.0005 + 0.001 * z + 0.002 * z * z; };
       const double variance = sd(s.reference.depth[i]) * sd(s.reference.depth[i]) +
                               sd(s.current.depth[i]) * sd(s.current.depth[i]) + g1.z * g1.z + g1.w * g1.w +
                               g2.z * g2.z + g2.w * g2.w;
@@ -141,7 +141,7 @@ TEST(DnaSlamMath, ResidualOfIdentityWarpIsTheImageDifference) {
 TEST(DnaSlamMath, InvalidPixelsGiveZeros) {
   Rng rng(7);
   LinearScene s = linearScene(rng);
-  const DnaUncertainty u{0.0005f, 0.001f, 1.0f, 1};
+  const DnaUncertainty u{0.0005f, 0.001f, 0.0f, 1.0f, 1};
   DnaJacobian J;
   auto isZero = [](const float4& r, const DnaJacobian& j) {
     for (int k = 0; k < 6; ++k)

@@ -130,7 +130,7 @@ TEST(DnaSlamOpenCL, MathCompilesAsOpenCLAndMatchesCpp) {
   const RandomFrame ref = randomFrame(rng, size), cur = randomFrame(rng, size);
   const DnaCamera camera = cameraFor(size);
   const DnaWarp warp = toWarp(randomMotion(rng, 0.05, 0.03));
-  const DnaUncertainty uncertainty{0.0005f, 0.001f, 1.0f, 1};
+  const DnaUncertainty uncertainty{0.0005f, 0.001f, 0.002f, 1.0f, 1};
   const DnaWhitening whitening = whiteningOf({2e-3, 1e-4, 0.5}, 5);
 
   auto buffer = [&](const auto& host) -> std::unique_ptr<Buffer> {

@@ -4,6 +4,7 @@
 // It runs TUM fr1_rpy_250 (640x480) when the shared data is there, else the synthetic room.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -21,6 +22,7 @@ namespace {
 using namespace slamperf::dnaslamtest;  // NOLINT: the runner is the tests' vocabulary
 
 std::string sequenceSpec() {
+  if (const char* spec = std::getenv("SLAMPERF_DNASLAM_DATASET")) return spec;
   const char* env = std::getenv("SLAMPERF_DATA");
   const std::string data = env && *env ? env : std::string(SLAMPERF_SOURCE_DIR) + "/../shared/data";
   const std::string fr1 = data + "/tum/fr1_rpy_250";
@@ -29,7 +31,8 @@ std::string sequenceSpec() {
 }
 
 // SLAMPERF_DNASLAM_PARAMS="key=value;key=value" adds parameters, SLAMPERF_DNASLAM_BACKEND picks one
-// backend and SLAMPERF_DNASLAM_FRAMES limits the frames (for trying settings by hand).
+// backend, SLAMPERF_DNASLAM_FRAMES limits the frames and SLAMPERF_DNASLAM_DATASET replaces the
+// dataset (for trying settings by hand).
 Overrides extraParams() {
   Overrides out;
   const char* text = std::getenv("SLAMPERF_DNASLAM_PARAMS");
@@ -57,12 +60,32 @@ TEST(DnaSlamTiming, DISABLED_MillisecondsPerFrame) {
     for (const FrameStatus& s : run.status) iterations += s.iterations;
     std::printf("[ dnaslam ] %s on %s: %.2f ms/frame over %zu frames, %.1f iterations/frame, %zu tracked\n",
                 backend.c_str(), spec.c_str(), run.msPerFrame, run.status.size(), iterations / timed, run.tracked());
+    if (std::getenv("SLAMPERF_DNASLAM_TRACE"))  // every frame's status and position
+      for (size_t i = 0; i < run.status.size(); ++i) {
+        const FrameStatus& f = run.status[i];
+        const Eigen::Vector3d t = run.estimate[i].pose.translation();
+        std::printf("[ dnaslam ]   frame %3zu: tracked %d keyframe %d, %2d iterations, valid %.2f, residual %.4f, at %.3f %.3f %.3f\n",
+                    i, f.tracked, f.keyframe, f.iterations, f.validFraction, f.residual, t.x(), t.y(), t.z());
+      }
     for (int k = 0; k < kKernelCount; ++k)
       std::printf("[ dnaslam ]   %-16s %7.3f ms/frame %6.1f calls/frame\n", kKernels[k].name, run.kernelMs[k] / timed,
                   double(run.kernelCalls[k]) / timed);
     if (!run.groundTruth.empty()) {
       const RpeResult r = relativePoseError(run.groundTruth, run.estimate, 1.0);
       std::printf("[ dnaslam ]   RPE %.4f m/s, %.3f deg/s\n", r.translation.rmse, r.rotation.rmse);
+      // SLAMPERF_DNASLAM_WORST=N: the N frames whose motion from the previous frame is furthest off.
+      if (const char* worst = std::getenv("SLAMPERF_DNASLAM_WORST"); worst && run.groundTruth.size() == run.estimate.size()) {
+        std::vector<std::pair<double, size_t>> errors;
+        const auto motion = frameMotionErrors(run);
+        for (size_t i = 0; i < motion.size(); ++i) errors.push_back({motion[i].second, i + 1});
+        std::sort(errors.rbegin(), errors.rend());
+        for (size_t k = 0; k < errors.size() && k < std::strtoul(worst, nullptr, 10); ++k) {
+          const size_t i = errors[k].second;
+          std::printf("[ dnaslam ]   frame %3zu: %.2f mm %.3f deg, %d iterations, valid %.2f, residual %.4f\n", i,
+                      1000 * motion[i - 1].first, motion[i - 1].second, run.status[i].iterations,
+                      run.status[i].validFraction, run.status[i].residual);
+        }
+      }
     }
   }
 }
@@ -102,7 +125,7 @@ TEST(DnaSlamTiming, DISABLED_NanosecondsPerPixel) {
   };
   measure("gradients", [&] { k->gradients(cg, ci, cz); });
   measure("residuals", [&] {
-    k->residuals(residual, jacobian, {ri, rz, rg}, {ci, cz, cg}, cameraFor(size), warp, {0.0005f, 0.001f, 1, 1});
+    k->residuals(residual, jacobian, {ri, rz, rg}, {ci, cz, cg}, cameraFor(size), warp, {0.0005f, 0.001f, 0, 1, 1});
   });
   measure("weights", [&] { k->weights(weight, residual, m); });
   measure("scale", [&] { k->scale(residual, m); });

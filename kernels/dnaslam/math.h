@@ -18,7 +18,7 @@
 //             weight (nu + 2) / (nu + r~^T Sigma^-1 r~), nu = 5 (tdist, as DVO),
 //     s_x     1 (none, tdist), or 1 / sigma_x (dna), the geometric residual's own standard deviation:
 //             sigma_x^2 = sd(Z1(x))^2 + sd(Z2(x'))^2 + e^2 (|grad Z1(x)|^2 + |grad Z2(x')|^2),
-//             sd(z) = sigma0 + sigma1 z.
+//             sd(z) = sigma0 + sigma1 z + sigma2 z^2.
 // Why dna's sigma_x: the two depths in r_Z carry the sensor's axial noise, which for a
 // time-of-flight camera grows linearly with depth (sd: 0.5 mm + 1 mm/m by default, the synthetic
 // tof model's and about Kinect v2's); and a depth read near a depth edge is wrong by about the
@@ -64,6 +64,7 @@ typedef struct DnaJacobian {
 typedef struct DnaUncertainty {
   float sigma0;  // m
   float sigma1;  // m per m of depth
+  float sigma2;  // m per m^2 of depth
   float edge;    // pixels of misregistration that |grad Z| is multiplied by
   int enabled;
 } DnaUncertainty;
@@ -208,7 +209,7 @@ SLAMPERF_FN void dna_jacobianRow(float bx, float by, float bz, float qx, float q
 // frame's depth z2 and gradient (z2x, z2y) at x' (see the top of this file).
 SLAMPERF_FN float dna_geometricScale(DnaUncertainty u, float z1, float z1x, float z1y, float z2, float z2x,
                                      float z2y) {
-  const float sd1 = u.sigma0 + u.sigma1 * z1, sd2 = u.sigma0 + u.sigma1 * z2;
+  const float sd1 = u.sigma0 + (u.sigma1 + u.sigma2 * z1) * z1, sd2 = u.sigma0 + (u.sigma1 + u.sigma2 * z2) * z2;
   const float slope = (z1x * z1x + z1y * z1y) + (z2x * z2x + z2y * z2y);
   const float variance = (sd1 * sd1 + sd2 * sd2) + u.edge * u.edge * slope;
   return u.enabled ? 1.0f / sqrtf(variance) : 1.0f;

@@ -33,6 +33,8 @@ std::vector<ParamSpec> paramSpecs() {
        "the scale estimate stops when its covariance changes by less than this, relatively"},
       {"dna.sigma0", T::real, "0.0005", 1e-6, 1, "dna: depth noise at zero depth (m)"},
       {"dna.sigma1", T::real, "0.001", 0, 1, "dna: depth noise growth with depth (m per m)"},
+      {"dna.sigma2", T::real, "0", 0, 1,
+       "dna: depth noise growth with the square of depth (m per m^2; structured light: about 0.002)"},
       {"dna.edge", T::real, "1", 0, 100, "dna: pixels of misregistration that scale |grad Z| into depth noise"},
       {"tracking", T::choice, "frame", 0, 0,
        "frame: against the previous frame; keyframe: against a keyframe, renewed on a motion threshold",
@@ -59,6 +61,7 @@ Params fromParams(const ParamSet& p) {
   d.scaleTolerance = float(p.real("tdist.scale_tolerance"));
   d.sigma0 = float(p.real("dna.sigma0"));
   d.sigma1 = float(p.real("dna.sigma1"));
+  d.sigma2 = float(p.real("dna.sigma2"));
   d.edge = float(p.real("dna.edge"));
   d.tracking = p.choice("tracking") == "keyframe" ? Tracking::keyframe : Tracking::frame;
   d.keyframeTranslation = float(p.real("keyframe.translation"));

@@ -21,7 +21,7 @@ struct Params {
   float nu;                     // Student-t degrees of freedom (tdist, dna)
   int scaleIterations;          // the scale estimate's iterations per Gauss-Newton iteration, at most
   float scaleTolerance;         // ... it stops when Sigma changes by less than this, relatively
-  float sigma0, sigma1, edge;   // dna's geometric uncertainty (kernels/dnaslam/math.h)
+  float sigma0, sigma1, sigma2, edge;  // dna's geometric uncertainty (kernels/dnaslam/math.h)
   Tracking tracking;
   float keyframeTranslation;    // m: keyframe tracking takes a new keyframe beyond this motion ...
   float keyframeRotationDeg;    // ... or this rotation from the keyframe

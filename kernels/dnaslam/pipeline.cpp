@@ -62,7 +62,7 @@ Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intr
   const Intrinsics k = params.camera ? *params.camera : camera;
   cameras_.push_back({k.fx, k.fy, k.cx, k.cy});
   for (int l = 1; l < levels; ++l) cameras_.push_back(coarserCamera(cameras_.back()));
-  uncertainty_ = {params.sigma0, params.sigma1, params.edge, params.weighting == Weighting::dna ? 1 : 0};
+  uncertainty_ = {params.sigma0, params.sigma1, params.sigma2, params.edge, params.weighting == Weighting::dna ? 1 : 0};
   nu_ = params.weighting == Weighting::none ? 0.0f : params.nu;
 
   Device& dev = kernels.device();
@@ -155,10 +155,9 @@ FrameStatus Pipeline::processFrame(const uint16_t* depthMm, const uint8_t* rgb) 
     status.validFraction = 1;
     return status;
   }
-  // Keyframe tracking starts from the last frame's estimate against the same keyframe; frame to
-  // frame starts from no motion.
-  Eigen::Isometry3d transform =
-      params_.tracking == Tracking::keyframe ? relative_ : Eigen::Isometry3d(Eigen::Isometry3d::Identity());
+  // From the last frame's estimate against the reference: the identity when the reference is the
+  // last frame (no motion), else the keyframe's estimate of the last frame.
+  Eigen::Isometry3d transform = relative_;
   status.tracked = track(transform, status);
   // A lost frame keeps the last pose and becomes the reference, so that tracking can go on from it.
   if (status.tracked) {
