@@ -1,4 +1,5 @@
 // The serial C++ backend and the sets it runs.
+#include "cpp/dnaslam.h"
 #include "cpp/kfusion.h"
 #include "registry.h"
 
@@ -7,6 +8,7 @@ namespace slamperf {
 void registerCppBackend(BackendRegistry& registry) {
   registry.add(BackendEntry{"cpp", [] { return BackendStatus{"cpp", true, "serial C++"}; }, {}, {}});
   registry.add(KernelsEntry{"kfusion", "cpp", {}, [](const ParamSet&) { return kfusion::makeCppKernels(); }});
+  registry.add(KernelsEntry{"dnaslam", "cpp", {}, [](const ParamSet&) { return dnaslam::makeCppKernels(); }});
 }
 
 }  // namespace slamperf
