@@ -179,7 +179,7 @@ TEST(ResolveRun, CommandLineOverConfigsOverDefaults) {
 TEST(ResolveRun, UnknownSetBackendAndMismatchedConfig) {
   RunOptions options;
   options.set = "orbslam";
-  EXPECT_EQ(errorOf([&] { resolveRun(options); }), "unknown kernel set 'orbslam' (known: kfusion)");
+  EXPECT_CONTAINS(errorOf([&] { resolveRun(options); }), "unknown kernel set 'orbslam' (known: kfusion, ");
   options.set = "";
   options.backend = "vulkan";
   EXPECT_CONTAINS(errorOf([&] { resolveRun(options); }), "unknown backend 'vulkan' (known: ");
@@ -393,9 +393,9 @@ TEST(BadInput, ParamErrorsNameTheKey) {
 
 TEST(BadInput, UnknownSetAndBackend) {
   TempDir dir;
-  Outcome o = runSlamperf("run dnaslam --out " + quoted(dir / "run"), dir);
+  Outcome o = runSlamperf("run orbslam --out " + quoted(dir / "run"), dir);
   expectUserError(o);
-  EXPECT_CONTAINS(o.err, "unknown kernel set 'dnaslam' (known: kfusion)");
+  EXPECT_CONTAINS(o.err, "unknown kernel set 'orbslam' (known: kfusion, ");
   o = runSlamperf("run kfusion --backend metal --out " + quoted(dir / "run"), dir);
   expectUserError(o);
   EXPECT_CONTAINS(o.err, "unknown backend 'metal'");
