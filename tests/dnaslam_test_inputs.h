@@ -61,9 +61,10 @@ struct RandomFrame {
     gradient.resize(DNA_GRADIENT_PLANES * count());
     for (unsigned y = 0; y < size.y; ++y)
       for (unsigned x = 0; x < size.x; ++x)
-        dnaslam::dna_storeGradient(gradient.data(), int(count()), int(x + size.x * y),
-                                   dnaslam::dna_gradientPixel(intensity.data(), depth.data(), int(size.x), int(size.y),
-                                                              int(x), int(y)));
+        dnaslam::dna_storeGradient(
+            gradient.data(), int(count()), int(x + size.x * y),
+            dnaslam::dna_gradientPixel(intensity.data(), depth.data(), int(size.x), int(size.y), int(x), int(y)),
+            dnaslam::dna_depthBreakPixel(depth.data(), int(size.x), int(size.y), int(x), int(y)));
   }
 };
 

@@ -127,15 +127,28 @@ TEST(DnaSlamMath, ResidualOfIdentityWarpIsTheImageDifference) {
       ASSERT_EQ(r.w, 1.0f);
       EXPECT_NEAR(r.x, s.current.intensity[i] - s.reference.intensity[i], 1e-6);
       EXPECT_NEAR(r.y, s.current.depth[i] - s.reference.depth[i], 1e-5);
-      // s = 1 / sigma with sigma^2 = sd(z1)^2 + sd(z2)^2 + edge^2 (|grad Z1|^2 + |grad Z2|^2), edge 1.
-      const float4 g1 = s.reference.gradientAt(i), g2 = s.current.gradientAt(i);
+      // s = 1 / sigma with sigma^2 = sd(z1)^2 + sd(z2)^2 + edge^2 (B1^2 + B2^2), edge 1.
+      const size_t n = s.reference.count();
+      const double b1 = s.reference.gradient[4 * n + i], b2 = s.current.gradient[4 * n + i];
       auto sd = [&](double z) { return 0.0005 + 0.001 * z + 0.002 * z * z; };
       const double variance = sd(s.reference.depth[i]) * sd(s.reference.depth[i]) +
-                              sd(s.current.depth[i]) * sd(s.current.depth[i]) + g1.z * g1.z + g1.w * g1.w +
-                              g2.z * g2.z + g2.w * g2.w;
+                              sd(s.current.depth[i]) * sd(s.current.depth[i]) + b1 * b1 + b2 * b2;
       EXPECT_NEAR(r.z, 1 / std::sqrt(variance), 1e-4 / std::sqrt(variance));
     }
   reportSeedOnFailure(seed);
+}
+
+// The depth break: 0 on planes however slanted (depth linear in the pixel), the jump next to a depth
+// edge, the departure of a flying pixel; 0 without depth; one-sided pixels count nothing along
+// that axis.
+TEST(DnaSlamMath, DepthBreakFlagsEdgesAndFlyingPixelsNotSlantedPlanes) {
+  EXPECT_NEAR(dna_depthBreak(2.0f, 1.9f, 2.1f, 1.7f, 2.3f, 1, 1, 1, 1), 0.0f, 1e-6);  // steep plane
+  EXPECT_NEAR(dna_depthBreak(1.0f, 1.0f, 2.0f, 1.0f, 1.0f, 1, 1, 1, 1), 1.0f, 1e-6);  // edge on the right
+  EXPECT_NEAR(dna_depthBreak(1.5f, 1.0f, 2.0f, 1.5f, 1.5f, 1, 1, 1, 1), 0.0f, 1e-6);  // ... but a ramp is a plane
+  EXPECT_NEAR(dna_depthBreak(1.6f, 2.0f, 2.0f, 2.0f, 2.0f, 1, 1, 1, 1), 1.6f, 1e-6);  // a flying pixel
+  EXPECT_EQ(dna_depthBreak(0.0f, 2.0f, 2.0f, 2.0f, 2.0f, 1, 1, 1, 1), 0.0f);           // no depth
+  EXPECT_NEAR(dna_depthBreak(1.0f, 0.0f, 2.0f, 1.0f, 1.5f, 1, 1, 1, 1), 0.5f, 1e-6);  // x has a hole: y only
+  EXPECT_NEAR(dna_depthBreak(1.0f, 1.0f, 2.0f, 1.0f, 1.0f, 0, 1, 1, 1), 0.0f, 1e-6);  // at the image border
 }
 
 TEST(DnaSlamMath, InvalidPixelsGiveZeros) {

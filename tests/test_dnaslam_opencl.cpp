@@ -52,7 +52,8 @@ __kernel void gradients(__global float* out, __global const float* intensity, __
                         int width, int height) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
-  dna_storeGradient(out, width * height, x + width * y, dna_gradientPixel(intensity, depth, width, height, x, y));
+  dna_storeGradient(out, width * height, x + width * y, dna_gradientPixel(intensity, depth, width, height, x, y),
+                    dna_depthBreakPixel(depth, width, height, x, y));
 }
 
 __kernel void residuals(__global float4* residual, __global float* jacobian, __global const float* refIntensity,

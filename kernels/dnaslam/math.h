@@ -17,17 +17,21 @@
 //     w_x     the robust weight: 1 (weighting=none: Gaussian residuals) or the bivariate Student-t
 //             weight (nu + 2) / (nu + r~^T Sigma^-1 r~), nu = 5 (tdist, as DVO),
 //     s_x     1 (none, tdist), or 1 / sigma_x (dna), the geometric residual's own standard deviation:
-//             sigma_x^2 = sd(Z1(x))^2 + sd(Z2(x'))^2 + e^2 (|grad Z1(x)|^2 + |grad Z2(x')|^2),
-//             sd(z) = sigma0 + sigma1 z + sigma2 z^2.
+//             sigma_x^2 = sd(Z1(x))^2 + sd(Z2(x'))^2 + e^2 (B1(x)^2 + B2(x')^2),
+//             sd(z) = sigma0 + sigma1 z + sigma2 z^2, and B the depth break (dna_depthBreak): how
+//             far a pixel's depth lies off the line through its two neighbours, along x plus along
+//             y, |Z(x-1) - 2 Z(x) + Z(x+1)| + |Z(y-1) - 2 Z(y) + Z(y+1)| (B2 bilinear at x').
 // Why dna's sigma_x: the two depths in r_Z carry the sensor's axial noise, which for a
 // time-of-flight camera grows linearly with depth (sd: 0.5 mm + 1 mm/m by default, the synthetic
-// tof model's and about Kinect v2's); and a depth read near a depth edge is wrong by about the
-// depth change over the pixel or so by which the lookup may be misregistered (e pixels), and at a
-// time-of-flight edge the pixel itself may be a mixed ("flying") pixel between foreground and
-// background, whose |grad Z| is large too. Dividing r_Z by sigma_x makes those pixels count little
-// in the geometric term (their photometric row is untouched), while Sigma, estimated on the scaled
-// residuals, keeps the balance between the rows; a constant factor in sigma_x therefore changes
-// nothing, only its variation over the image does.
+// tof model's and about Kinect v2's; structured light's grows with z^2, sigma2); and next to a depth
+// edge a time-of-flight pixel may be a mixed ("flying") pixel between foreground and background,
+// and a depth looked up there is wrong by about the jump. B is about the jump at such pixels and
+// about 0 on any plane, however slanted. (|grad Z|, the first version here, also grows on slanted
+// planes: it took the floor and the walls seen at grazing angles out of the geometric term and
+// doubled the drift on the synthetic room's tof noise; B halves it instead.) Dividing r_Z by
+// sigma_x makes those pixels count little in the geometric term (their photometric row is
+// untouched), while Sigma, estimated on the scaled residuals, keeps the balance between the rows; a
+// constant factor in sigma_x therefore changes nothing, only its variation over the image does.
 //
 // Gauss-Newton: T <- exp(delta) T (delta = (v, w), translation first, applied on the left), with
 // delta solving (sum w J~^T Sigma^-1 J~) delta = -sum w J~^T Sigma^-1 r~, J~ = d r~ / d delta. With
@@ -65,7 +69,7 @@ typedef struct DnaUncertainty {
   float sigma0;  // m
   float sigma1;  // m per m of depth
   float sigma2;  // m per m^2 of depth
-  float edge;    // pixels of misregistration that |grad Z| is multiplied by
+  float edge;    // e: the depth break's factor
   int enabled;
 } DnaUncertainty;
 
@@ -79,11 +83,12 @@ typedef struct DnaWhitening {
 // A residual pixel is a float4: (r_I, r_Z, s, valid), valid 1 or 0; an invalid pixel is all 0 and so
 // is its Jacobian, so that reductions may add every pixel.
 
-// A gradient image holds dna_gradientPixel's 4 values in planes (dI/dx, dI/dy, dZ/dx, dZ/dy: value k
-// of pixel i at k * pixels + i), as a Jacobian image holds each pixel's 12 entries: entry k (the photometric row's 6, then
+// A gradient image holds dna_gradientPixel's 4 values and dna_depthBreakPixel's in planes (dI/dx,
+// dI/dy, dZ/dx, dZ/dy, B: value k of pixel i at k * pixels + i), as a Jacobian image holds each
+// pixel's 12 entries: entry k (the photometric row's 6, then
 // the geometric row's) of pixel i at k * pixels + i, so that a loop over pixels reads and writes
 // every entry contiguously (in SIMD lanes on a CPU, coalesced on a GPU).
-#define DNA_GRADIENT_PLANES 4
+#define DNA_GRADIENT_PLANES 5
 #define DNA_JACOBIAN_PLANES 12
 
 // The normal equations' sums (dna_normalTerms): [0..20] the upper triangle of sum w E^T E
@@ -171,12 +176,23 @@ SLAMPERF_FN float4 dna_gradientOf(float i, float iLeft, float iRight, float iUp,
   return make_float4(ix, iy, z > 0 ? zx : 0.0f, z > 0 ? zy : 0.0f);
 }
 
-// Writes a pixel's gradient into a gradient image (pixels per plane).
-SLAMPERF_FN void dna_storeGradient(SLAMPERF_GLOBAL float* planes, int pixels, int i, float4 g) {
+// How far a pixel's depth is from the line through its neighbours: |Z(x-1) - 2 Z(x) + Z(x+1)| plus
+// the same along y (where both neighbours have depth). About 0 on a plane however slanted; about
+// the jump next to a depth edge and at a mixed (flying) pixel between foreground and background.
+SLAMPERF_FN float dna_depthBreak(float z, float zLeft, float zRight, float zUp, float zDown, int hasLeft, int hasRight,
+                                 int hasUp, int hasDown) {
+  const int x = hasLeft & hasRight & (zLeft > 0) & (zRight > 0), y = hasUp & hasDown & (zUp > 0) & (zDown > 0);
+  const float bx = x ? fabsf(zLeft - 2.0f * z + zRight) : 0.0f, by = y ? fabsf(zUp - 2.0f * z + zDown) : 0.0f;
+  return z > 0 ? bx + by : 0.0f;
+}
+
+// Writes a pixel's gradient and depth break into a gradient image (pixels per plane).
+SLAMPERF_FN void dna_storeGradient(SLAMPERF_GLOBAL float* planes, int pixels, int i, float4 g, float depthBreak) {
   planes[i] = g.x;
   planes[pixels + i] = g.y;
   planes[2 * pixels + i] = g.z;
   planes[3 * pixels + i] = g.w;
+  planes[4 * pixels + i] = depthBreak;
 }
 
 // dna_gradientOf for pixel (x, y) of this level's images.
@@ -188,6 +204,15 @@ SLAMPERF_FN float4 dna_gradientPixel(SLAMPERF_GLOBAL const float* intensity, SLA
   const int up = hasUp ? i - width : i, down = hasDown ? i + width : i;
   return dna_gradientOf(intensity[i], intensity[left], intensity[right], intensity[up], intensity[down], depth[i],
                         depth[left], depth[right], depth[up], depth[down], hasLeft, hasRight, hasUp, hasDown);
+}
+
+// dna_depthBreak for pixel (x, y) of this level's depth.
+SLAMPERF_FN float dna_depthBreakPixel(SLAMPERF_GLOBAL const float* depth, int width, int height, int x, int y) {
+  const int i = x + width * y;
+  const int hasLeft = x > 0, hasRight = x < width - 1, hasUp = y > 0, hasDown = y < height - 1;
+  const int left = hasLeft ? i - 1 : i, right = hasRight ? i + 1 : i;
+  const int up = hasUp ? i - width : i, down = hasDown ? i + width : i;
+  return dna_depthBreak(depth[i], depth[left], depth[right], depth[up], depth[down], hasLeft, hasRight, hasUp, hasDown);
 }
 
 // ---- residuals ----
@@ -205,13 +230,12 @@ SLAMPERF_FN void dna_jacobianRow(float bx, float by, float bz, float qx, float q
   row[5 * stride] = qx * by - qy * bx;
 }
 
-// dna's s_x = 1 / sigma_x for reference depth z1 with depth gradient (z1x, z1y) and the current
-// frame's depth z2 and gradient (z2x, z2y) at x' (see the top of this file).
-SLAMPERF_FN float dna_geometricScale(DnaUncertainty u, float z1, float z1x, float z1y, float z2, float z2x,
-                                     float z2y) {
+// dna's s_x = 1 / sigma_x for reference depth z1 and depth break break1 and the current frame's
+// depth z2 and depth break break2 at x' (see the top of this file).
+SLAMPERF_FN float dna_geometricScale(DnaUncertainty u, float z1, float break1, float z2, float break2) {
   const float sd1 = u.sigma0 + (u.sigma1 + u.sigma2 * z1) * z1, sd2 = u.sigma0 + (u.sigma1 + u.sigma2 * z2) * z2;
-  const float slope = (z1x * z1x + z1y * z1y) + (z2x * z2x + z2y * z2y);
-  const float variance = (sd1 * sd1 + sd2 * sd2) + u.edge * u.edge * slope;
+  const float breaks = break1 * break1 + break2 * break2;
+  const float variance = (sd1 * sd1 + sd2 * sd2) + u.edge * u.edge * breaks;
   return u.enabled ? 1.0f / sqrtf(variance) : 1.0f;
 }
 
@@ -263,7 +287,8 @@ SLAMPERF_FN float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, 
   const float wx = valid * qx, wy = valid * qy, wz = valid * qz;
   dna_jacobianRow(aix, aiy, -(aix * qx + aiy * qy) * invZ, wx, wy, wz, jacobian, stride);
   dna_jacobianRow(azx, azy, -(azx * qx + azy * qy) * invZ - valid, wx, wy, wz, jacobian + 6 * stride, stride);
-  const float s = dna_geometricScale(u, z1, refGradient[2 * pixels + i], refGradient[3 * pixels + i], z2, gzx, gzy);
+  const float s = dna_geometricScale(u, z1, refGradient[4 * pixels + i], z2,
+                                     dna_bilinearAt(gradient + 4 * pixels, j, width, ax, ay));
   return make_float4(valid * (i2 - refIntensity[i]), valid * (z2 - qz), valid * s, valid);
 }
 
