@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -62,8 +63,9 @@ struct SequenceRun {
   }
 };
 
+// `edit`, when given, changes each frame before the pipeline sees it.
 inline SequenceRun runSequence(const std::string& backend, const std::string& dataset, const Overrides& overrides,
-                               size_t maxFrames = 0) {
+                               size_t maxFrames = 0, const std::function<void(RgbdFrame&)>& edit = {}) {
   auto data = openRgbdDataset(dataset);
   if (!data->intrinsics()) throw Error(dataset + ": no intrinsics");
   std::unique_ptr<dnaslam::Kernels> kernels = makeCpuKernels(backend);
@@ -73,6 +75,7 @@ inline SequenceRun runSequence(const std::string& backend, const std::string& da
   RgbdFrame frame;
   double seconds = 0;
   while ((maxFrames == 0 || run.status.size() < maxFrames) && data->next(frame)) {
+    if (edit) edit(frame);
     const auto start = std::chrono::steady_clock::now();
     run.status.push_back(pipeline.processFrame(frame.depthMm.data(), frame.rgb.data()));
     if (run.status.size() > 1) seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

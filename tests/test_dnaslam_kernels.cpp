@@ -74,8 +74,9 @@ std::vector<T> perPixel(uint2 size, Pixel&& pixel) {
   return out;
 }
 
-// Odd sizes, so that no loop can assume whole vectors or blocks.
-constexpr uint2 kSize{83, 61};
+// Odd sizes, so that no loop can assume whole vectors or blocks; above the CPU backends' threshold
+// for running rows on threads (kParallelPixels).
+constexpr uint2 kSize{171, 101};
 
 // A frame pair and the residuals between them, as the kernels' inputs.
 struct Inputs {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -47,6 +48,37 @@ Overrides extraParams() {
   return out;
 }
 
+// SLAMPERF_DNASLAM_UNDISTORT=1: frames undistorted with TUM's freiburg1 RGB distortion (the reader
+// ignores distortion): colour bilinear, depth nearest (TUM's depth is registered to the colour).
+void undistortFr1(RgbdFrame& frame) {
+  const double fx = 517.3, fy = 516.5, cx = 318.6, cy = 255.3;
+  const double k1 = 0.2624, k2 = -0.9531, p1 = -0.0054, p2 = 0.0026, k3 = 1.1633;
+  const int w = int(frame.depthSize.x), h = int(frame.depthSize.y);
+  std::vector<uint16_t> depth(frame.depthMm.size(), 0);
+  std::vector<uint8_t> rgb(frame.rgb.size(), 0);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const double x = (u - cx) / fx, y = (v - cy) / fy, r2 = x * x + y * y;
+      const double radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
+      const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+      const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+      const double su = fx * xd + cx, sv = fy * yd + cy;
+      const int nu = int(std::lround(su)), nv = int(std::lround(sv));
+      if (nu >= 0 && nu < w && nv >= 0 && nv < h) depth[u + w * v] = frame.depthMm[nu + w * nv];
+      const int x0 = int(std::floor(su)), y0 = int(std::floor(sv));
+      if (x0 < 0 || y0 < 0 || x0 + 1 >= w || y0 + 1 >= h) continue;
+      const double ax = su - x0, ay = sv - y0;
+      for (int c = 0; c < 3; ++c) {
+        auto at = [&](int px, int py) { return double(frame.rgb[3 * (px + w * py) + c]); };
+        const double value = (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) +
+                             ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
+        rgb[3 * (u + w * v) + c] = uint8_t(std::lround(value));
+      }
+    }
+  frame.depthMm = std::move(depth);
+  frame.rgb = std::move(rgb);
+}
+
 TEST(DnaSlamTiming, DISABLED_MillisecondsPerFrame) {
   const std::string spec = sequenceSpec();
   std::vector<std::string> backends = {"cpp"};
@@ -54,7 +86,8 @@ TEST(DnaSlamTiming, DISABLED_MillisecondsPerFrame) {
   if (const char* only = std::getenv("SLAMPERF_DNASLAM_BACKEND")) backends = {only};
   for (const std::string& backend : backends) {
     const char* frames = std::getenv("SLAMPERF_DNASLAM_FRAMES");
-    const SequenceRun run = runSequence(backend, spec, extraParams(), frames ? std::strtoul(frames, nullptr, 10) : 0);
+    const SequenceRun run = runSequence(backend, spec, extraParams(), frames ? std::strtoul(frames, nullptr, 10) : 0,
+                                        std::getenv("SLAMPERF_DNASLAM_UNDISTORT") ? undistortFr1 : nullptr);
     const double timed = double(run.status.size() - 1);
     double iterations = 0;
     for (const FrameStatus& s : run.status) iterations += s.iterations;
@@ -73,6 +106,18 @@ TEST(DnaSlamTiming, DISABLED_MillisecondsPerFrame) {
     if (!run.groundTruth.empty()) {
       const RpeResult r = relativePoseError(run.groundTruth, run.estimate, 1.0);
       std::printf("[ dnaslam ]   RPE %.4f m/s, %.3f deg/s\n", r.translation.rmse, r.rotation.rmse);
+      // SLAMPERF_DNASLAM_SHIFTS=1: the RPE against the full ground truth with the estimate's times
+      // shifted (a time offset between camera and ground truth shows as a minimum away from 0).
+      if (std::getenv("SLAMPERF_DNASLAM_SHIFTS") && spec.rfind("tum:", 0) == 0) {
+        const Trajectory gt = readTumTrajectory(spec.substr(4) + "/groundtruth.txt");
+        for (double shift : {-0.03, -0.02, -0.01, -0.005, 0.0, 0.005, 0.01, 0.02, 0.03}) {
+          Trajectory shifted = run.estimate;
+          for (StampedPose& p : shifted) p.time += shift;
+          const RpeResult s = relativePoseError(gt, shifted, 1.0, 0.006);
+          std::printf("[ dnaslam ]   shift %+.3f s: RPE %.4f m/s, %.3f deg/s\n", shift, s.translation.rmse,
+                      s.rotation.rmse);
+        }
+      }
       // SLAMPERF_DNASLAM_WORST=N: the N frames whose motion from the previous frame is furthest off.
       if (const char* worst = std::getenv("SLAMPERF_DNASLAM_WORST"); worst && run.groundTruth.size() == run.estimate.size()) {
         std::vector<std::pair<double, size_t>> errors;

@@ -30,7 +30,7 @@ class HostKernels : public Kernels {
     const uint8_t* colour = hostData(rgb);
     const uint16_t* mm = hostData(depthMm);
     const int w = int(intensity.size().x);
-    loop_.forEach(int(intensity.size().y), [&](int y) {
+    forRows(intensity.size(), [&](int y) {
       for (int i = w * y; i < w * (y + 1); ++i) {
         out[i] = dna_intensity(colour, i);
         z[i] = dna_depthMetres(mm, i, minDepth, maxDepth);
@@ -43,7 +43,7 @@ class HostKernels : public Kernels {
     float *intensity = hostData(intensityOut), *depth = hostData(depthOut);
     const float *intensityFine = hostData(intensityIn), *depthFine = hostData(depthIn);
     const int w = int(intensityOut.size().x), fineWidth = int(intensityIn.size().x);
-    loop_.forEach(int(intensityOut.size().y), [&](int y) {
+    forRows(intensityOut.size(), [&](int y) {
       for (int x = 0; x < w; ++x) {
         intensity[x + w * y] = dna_downsampleIntensity(intensityFine, fineWidth, x, y);
         depth[x + w * y] = dna_downsampleDepth(depthFine, fineWidth, x, y);
@@ -58,7 +58,7 @@ class HostKernels : public Kernels {
     float* out = hostData(gradient);
     const float *in = hostData(intensity), *z = hostData(depth);
     const int w = int(intensity.size().x), h = int(intensity.size().y), n = w * h;
-    loop_.forEach(h, [=](int y) {
+    forRows(intensity.size(), [=](int y) {
       if (y == 0 || y == h - 1) {
         for (int x = 0; x < w; ++x)
           dna_storeGradient(out, n, x + w * y, dna_gradientPixel(in, z, w, h, x, y), dna_depthBreakPixel(z, w, h, x, y));
@@ -85,7 +85,7 @@ class HostKernels : public Kernels {
     const float *intensity = hostData(current.intensity), *depth = hostData(current.depth);
     const float *refGradient = hostData(reference.gradient), *gradient = hostData(current.gradient);
     const int w = int(residual.size().x), h = int(residual.size().y);
-    loop_.forEach(h, [=, &camera, &warp, &uncertainty](int y) {
+    forRows(residual.size(), [=, &camera, &warp, &uncertainty](int y) {
       // Local copies: GCC does not vectorise a loop that copies a struct argument from a closure.
       const DnaCamera k = camera;
       const DnaWarp T = warp;
@@ -105,7 +105,7 @@ class HostKernels : public Kernels {
     const float4* r = hostData(residual);
     const int w = int(weight.size().x);
     const DnaWhitening m = whitening;
-    loop_.forEach(int(weight.size().y), [&](int y) {
+    forRows(weight.size(), [&](int y) {
       for (int i = w * y; i < w * (y + 1); ++i) out[i] = dna_weightPixel(r[i], m);
     });
   }
@@ -116,7 +116,7 @@ class HostKernels : public Kernels {
     const DnaWhitening m = whitening;
     scaleRows_.resize(size_t(h));
     ScaleSums* rows = scaleRows_.data();
-    loop_.forEach(h, [=](int y) {
+    forRows(residual.size(), [=](int y) {
       rows[y] = sumRow<4>(w, [=](int x, float* __restrict terms, int stride) {
         const float4 t = dna_scaleTerms(r[x + w * y], m);
         terms[0] = t.x, terms[stride] = t.y, terms[2 * stride] = t.z, terms[3 * stride] = t.w;
@@ -134,7 +134,7 @@ class HostKernels : public Kernels {
     const DnaWhitening m = whitening;
     normalRows_.resize(size_t(h));
     NormalEquations* rows = normalRows_.data();
-    loop_.forEach(h, [=](int y) {
+    forRows(residual.size(), [=](int y) {
       rows[y] = sumRow<DNA_NORMAL_TERMS>(w, [=](int x, float* __restrict terms, int stride) {
         const int i = x + w * y;
         dna_normalTerms(r[i], dna_loadJacobian(J + i, w * h), wt[i], m, terms, stride);
@@ -144,6 +144,19 @@ class HostKernels : public Kernels {
   }
 
  private:
+  // Runs f(y) for every row of an image of `size`: through the Loop, or one after another for an
+  // image of fewer than kParallelPixels pixels (the coarse pyramid levels), whose rows take less
+  // time than threads take to start and meet. The results are the same either way.
+  static constexpr unsigned kParallelPixels = 16384;
+  template <class F>
+  void forRows(uint2 size, F&& f) {
+    if (size.x * size.y < kParallelPixels) {
+      for (int y = 0; y < int(size.y); ++y) f(y);
+    } else {
+      loop_.forEach(int(size.y), f);
+    }
+  }
+
   // The sum over a w-pixel row of each of the N per-pixel terms that terms(x, out, stride) writes
   // (term k of pixel x in out[k * stride]): pixels in
   // blocks of kLanes, one block's terms computed in SIMD lanes, each lane summing its pixels in

@@ -83,11 +83,11 @@ typedef struct DnaWhitening {
 // A residual pixel is a float4: (r_I, r_Z, s, valid), valid 1 or 0; an invalid pixel is all 0 and so
 // is its Jacobian, so that reductions may add every pixel.
 
-// A gradient image holds dna_gradientPixel's 4 values and dna_depthBreakPixel's in planes (dI/dx,
-// dI/dy, dZ/dx, dZ/dy, B: value k of pixel i at k * pixels + i), as a Jacobian image holds each
-// pixel's 12 entries: entry k (the photometric row's 6, then
-// the geometric row's) of pixel i at k * pixels + i, so that a loop over pixels reads and writes
-// every entry contiguously (in SIMD lanes on a CPU, coalesced on a GPU).
+// Images of several values per pixel hold them in planes, value k of pixel i at k * pixels + i, so
+// that a loop over pixels reads and writes each value contiguously (in SIMD lanes on a CPU,
+// coalesced on a GPU): a gradient image dna_gradientPixel's 4 values and dna_depthBreakPixel's
+// (dI/dx, dI/dy, dZ/dx, dZ/dy, B), a Jacobian image the photometric row's 6 entries, then the
+// geometric row's.
 #define DNA_GRADIENT_PLANES 5
 #define DNA_JACOBIAN_PLANES 12
 
@@ -144,7 +144,7 @@ SLAMPERF_FN float dna_downsampleIntensity(SLAMPERF_GLOBAL const float* in, int i
 }
 
 // The mean of the block's valid depths (0 where it has none), as DVO: an edge block gets a depth
-// between foreground and background, which is what dna's |grad Z| term is there for.
+// between foreground and background, which dna's depth break then marks.
 SLAMPERF_FN float dna_downsampleDepth(SLAMPERF_GLOBAL const float* in, int inWidth, int x, int y) {
   const int i = 2 * x + inWidth * 2 * y;
   const float a = in[i], b = in[i + 1], c = in[i + inWidth], d = in[i + inWidth + 1];
@@ -240,10 +240,10 @@ SLAMPERF_FN float dna_geometricScale(DnaUncertainty u, float z1, float break1, f
 }
 
 // The residual of reference pixel (x, y) (all images of this level, width x height) under the
-// warp, and its Jacobian's entry k in jacobian[k * stride] (a Jacobian image: the pixel's first
-// entry and the plane size; a single DnaJacobian: its i, stride 1). Valid where the pixel has depth, its warped point lies in front of
-// the current camera and projects inside the image with depth at all four of its bilinear
-// samples. Written without early exits (every lookup happens at a clamped, always readable pixel)
+// warp, and its Jacobian's entry k in jacobian[k * stride] (into a Jacobian image: the pixel's first
+// entry and the plane size; into 12 floats: stride 1). Valid where the pixel has depth, its warped
+// point lies in front of the current camera and projects inside the image with depth at all four
+// of its bilinear samples. Written without early exits (every lookup happens at a clamped, always readable pixel)
 // so that CPU loops over a row vectorise; invalid pixels give zeros.
 SLAMPERF_FN float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, SLAMPERF_GLOBAL const float* refDepth,
                                      SLAMPERF_GLOBAL const float* refGradient,

@@ -20,16 +20,17 @@ std::vector<ParamSpec> paramSpecs() {
   using T = ParamType;
   return {
       {"pyramid.levels", T::integer, "4", 1, 8, "pyramid levels; each halves the image and the intrinsics"},
-      {"iterations", T::integers, "10,20,20,20", 0, 100,
-       "Gauss-Newton iterations per pyramid level, finest first (one number: every level; 0 skips a level)"},
+      {"iterations", T::integers, "0,10,10,10", 0, 100,
+       "Gauss-Newton iterations per pyramid level, finest first (one number: every level; 0 skips a level: by "
+       "default the finest, whose iterations cost 4 times a half-size level's for little accuracy)"},
       {"convergence", T::real, "1e-5", 0, 1, "a level stops when the pose update's norm is below this"},
       {"weighting", T::choice, "dna", 0, 0,
        "residual weights: none (Gaussian), tdist (Student-t, as DVO), dna (tdist with per-pixel depth uncertainty)",
        {"none", "tdist", "dna"}},
       {"tdist.nu", T::real, "5", 0.01, 1000, "Student-t degrees of freedom (tdist, dna)"},
-      {"tdist.scale_iterations", T::integer, "10", 1, 100,
+      {"tdist.scale_iterations", T::integer, "5", 1, 100,
        "at most this many iterations of the Student-t scale estimate per Gauss-Newton iteration"},
-      {"tdist.scale_tolerance", T::real, "1e-3", 0, 1,
+      {"tdist.scale_tolerance", T::real, "1e-2", 0, 1,
        "the scale estimate stops when its covariance changes by less than this, relatively"},
       {"dna.sigma0", T::real, "0.0005", 1e-6, 1, "dna: depth noise at zero depth (m)"},
       {"dna.sigma1", T::real, "0.001", 0, 1, "dna: depth noise growth with depth (m per m)"},
