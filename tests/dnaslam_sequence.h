@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -53,7 +54,8 @@ inline dnaslam::Params paramsWith(const Overrides& overrides) {
 struct SequenceRun {
   Trajectory estimate, groundTruth;  // one pose per frame (ground truth where the dataset has it)
   std::vector<dnaslam::FrameStatus> status;
-  double msPerFrame = 0;  // host wall time of processFrame, frame 0 excluded
+  double msPerFrame = 0;     // host wall time of processFrame, frame 0 excluded
+  double cpuMsPerFrame = 0;  // the process's CPU time (all its threads) in processFrame, the same frames
   std::vector<double> kernelMs;  // per kernel, over frames 1..n-1
   std::vector<long> kernelCalls;
   size_t tracked() const {
@@ -73,12 +75,16 @@ inline SequenceRun runSequence(const std::string& backend, const std::string& da
   dnaslam::Pipeline pipeline(*kernels, paramsWith(overrides), data->depthSize(), *data->intrinsics(), *timer);
   SequenceRun run;
   RgbdFrame frame;
-  double seconds = 0;
+  double seconds = 0, cpuSeconds = 0;
   while ((maxFrames == 0 || run.status.size() < maxFrames) && data->next(frame)) {
     if (edit) edit(frame);
     const auto start = std::chrono::steady_clock::now();
+    const std::clock_t cpuStart = std::clock();
     run.status.push_back(pipeline.processFrame(frame.depthMm.data(), frame.rgb.data()));
-    if (run.status.size() > 1) seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (run.status.size() > 1) {
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      cpuSeconds += double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
+    }
     std::vector<double> ms;
     std::vector<int> calls;
     timer->collect(ms, calls);
@@ -88,7 +94,10 @@ inline SequenceRun runSequence(const std::string& backend, const std::string& da
     run.estimate.push_back({frame.timestamp, pipeline.pose()});
     if (frame.hasGroundTruth) run.groundTruth.push_back({frame.timestamp, frame.groundTruth});
   }
-  if (run.status.size() > 1) run.msPerFrame = 1000 * seconds / double(run.status.size() - 1);
+  if (run.status.size() > 1) {
+    run.msPerFrame = 1000 * seconds / double(run.status.size() - 1);
+    run.cpuMsPerFrame = 1000 * cpuSeconds / double(run.status.size() - 1);
+  }
   return run;
 }
 

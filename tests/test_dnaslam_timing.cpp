@@ -91,8 +91,10 @@ TEST(DnaSlamTiming, DISABLED_MillisecondsPerFrame) {
     const double timed = double(run.status.size() - 1);
     double iterations = 0;
     for (const FrameStatus& s : run.status) iterations += s.iterations;
-    std::printf("[ dnaslam ] %s on %s: %.2f ms/frame over %zu frames, %.1f iterations/frame, %zu tracked\n",
-                backend.c_str(), spec.c_str(), run.msPerFrame, run.status.size(), iterations / timed, run.tracked());
+    std::printf("[ dnaslam ] %s on %s: %.2f ms/frame (CPU %.2f ms/frame) over %zu frames, %.1f iterations/frame, "
+                "%zu tracked\n",
+                backend.c_str(), spec.c_str(), run.msPerFrame, run.cpuMsPerFrame, run.status.size(), iterations / timed,
+                run.tracked());
     if (std::getenv("SLAMPERF_DNASLAM_TRACE"))  // every frame's status and position
       for (size_t i = 0; i < run.status.size(); ++i) {
         const FrameStatus& f = run.status[i];
