@@ -129,8 +129,8 @@ Trajectory atColourTimes(const Trajectory& estimate, const std::string& sequence
 // RgbdOdometry: 0.037 m/s, 2.73 deg/s). Measured on 2026-12-21: 0.0361 m/s, 2.31 deg/s with the
 // depth images' times, as runs report them; 1.96 deg/s with the colour images' (stamped 7 ms,
 // up to 14 ms, before the depth ones, and the rotation follows the colour); 0.031 m/s on frames
-// undistorted with freiburg1's lens distortion, which the reader ignores (the disabled timing test,
-// SLAMPERF_DNASLAM_UNDISTORT=1). The translation target is not met on the distorted frames.
+// undistorted with freiburg1's lens distortion, which the reader ignores (docs/PERFORMANCE.md).
+// The translation target is not met on the distorted frames.
 TEST(DnaSlamRealData, TumFr1RpyDrift) {
   const std::string sequence = dataFolder() + "/tum/fr1_rpy_250";
   if (!std::filesystem::exists(sequence + "/depth.txt"))
