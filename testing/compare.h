@@ -27,7 +27,11 @@ inline uint32_t bitsOf(float v) {
   return b;
 }
 inline std::string show(float v) { return fmt::format("{:.9g} [{:08x}]", v, bitsOf(v)); }
+inline std::string show(double v) { return fmt::format("{:.17g}", v); }
 inline std::string show(uint16_t v) { return std::to_string(v); }
+inline std::string show(float4 v) {
+  return fmt::format("({}, {}, {}, {})", show(v.x), show(v.y), show(v.z), show(v.w));
+}
 inline std::string show(float3 v) { return fmt::format("({}, {}, {})", show(v.x), show(v.y), show(v.z)); }
 inline std::string show(uchar4 v) { return fmt::format("rgba({}, {}, {}, {})", v.x, v.y, v.z, v.w); }
 inline std::string show(short2 v) { return fmt::format("({}, {})", v.x, v.y); }

@@ -15,7 +15,7 @@
 #include "dnaslam/kernels.h"
 #include "dnaslam/math.h"
 #include "dnaslam/pipeline.h"
-#include "dnaslam_test_inputs.h"
+#include "testing/dnaslam_inputs.h"
 // The OpenMP backend's library passes -fopenmp on to what links it, so _OPENMP says it is built.
 #ifdef _OPENMP
 #include "openmp/dnaslam.h"
@@ -95,7 +95,7 @@ Inputs randomInputs(Rng& rng, int dnaUncertainty = 1) {
   in.uncertainty.enabled = dnaUncertainty;
   in.reference = randomFrame(rng, kSize);
   in.current = randomFrame(rng, kSize);
-  in.warp = toWarp(randomMotion(rng, 0.05, 0.03));
+  in.warp = toWarp(smallMotion(rng, 0.05, 0.03));
   const int w = int(kSize.x), h = int(kSize.y);
   in.jacobian.resize(DNA_JACOBIAN_PLANES * in.reference.count());
   in.residual = perPixel<float4>(kSize, [&](int x, int y) {

@@ -12,7 +12,7 @@
 #include "dnaslam/math.h"
 #include "dnaslam/pipeline.h"
 #include "dnaslam/solve.h"
-#include "dnaslam_test_inputs.h"
+#include "testing/dnaslam_inputs.h"
 
 namespace slamperf::dnaslam {
 namespace {
@@ -81,7 +81,7 @@ TEST(DnaSlamMath, JacobianMatchesFiniteDifferencesOnRandomPosesAndPixels) {
   for (int scene = 0; scene < 10; ++scene) {
     const LinearScene s = linearScene(rng);
     for (int trial = 0; trial < 40; ++trial) {
-      const Eigen::Isometry3d t = randomMotion(rng, 0.1, 0.05);
+      const Eigen::Isometry3d t = smallMotion(rng, 0.1, 0.05);
       const int x = int(uniform(rng, 0, s.size.x - 1)), y = int(uniform(rng, 0, s.size.y - 1));
       DnaJacobian J;
       const float4 r = residualAt(s, x, y, t, u, J);

@@ -18,28 +18,15 @@
 
 #include "dnaslam/math.h"
 #include "dnaslam/pipeline.h"
+#include "testing/compare.h"
+#include "testing/fixtures.h"
+#include "testing/random.h"
 
 namespace slamperf::dnaslamtest {
 
-using Rng = std::mt19937_64;
+using namespace slamperf::testkit;  // NOLINT: the generators and comparisons these inputs are made of
 using dnaslam::DnaCamera;
 using dnaslam::DnaJacobian;
-
-// The seed of a randomised test: SLAMPERF_TEST_SEED when set (to replay a failure), else fresh.
-inline uint64_t testSeed() {
-  if (const char* fixed = std::getenv("SLAMPERF_TEST_SEED")) return std::strtoull(fixed, nullptr, 0);
-  std::random_device device;
-  return (uint64_t(device()) << 32) ^ device();
-}
-
-// Prints the seed of a failed randomised test, so the run can be replayed.
-inline void reportSeedOnFailure(uint64_t seed) {
-  if (::testing::Test::HasFailure())
-    std::printf("[  SEED    ] %llu (replay with SLAMPERF_TEST_SEED=%llu)\n", (unsigned long long)seed,
-                (unsigned long long)seed);
-}
-
-inline double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
 
 // A Kinect-like camera (fx = 525 at 640 pixels) for a w x h image, principal point at the centre.
 inline DnaCamera cameraFor(uint2 size) {
@@ -93,52 +80,18 @@ inline RandomFrame randomFrame(Rng& rng, uint2 size) {
   return f;
 }
 
-// A random rigid motion: rotation up to maxAngle (rad) about a random axis, translation up to
-// maxTranslation (m) along each axis.
-inline Eigen::Isometry3d randomMotion(Rng& rng, double maxAngle, double maxTranslation) {
-  std::normal_distribution<double> n;
-  Eigen::Vector3d axis(n(rng), n(rng), n(rng));
-  axis = axis.norm() > 1e-9 ? axis.normalized() : Eigen::Vector3d::UnitZ();
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(uniform(rng, -maxAngle, maxAngle), axis).toRotationMatrix();
-  t.translation() = Eigen::Vector3d(uniform(rng, -maxTranslation, maxTranslation),
-                                    uniform(rng, -maxTranslation, maxTranslation),
-                                    uniform(rng, -maxTranslation, maxTranslation));
-  return t;
-}
-
 // ---- comparisons ----
 
-inline std::string show(float v) {
-  uint32_t bits;
-  std::memcpy(&bits, &v, sizeof bits);
-  return fmt::format("{:.9g} [{:08x}]", v, bits);
-}
-inline std::string show(double v) { return fmt::format("{:.17g}", v); }
-inline std::string show(const float4& v) {
-  return fmt::format("({}, {}, {}, {})", show(v.x), show(v.y), show(v.z), show(v.w));
-}
 inline std::string show(const DnaJacobian& j) {
   return fmt::format("I ({} {} {} {} {} {}) Z ({} {} {} {} {} {})", j.i[0], j.i[1], j.i[2], j.i[3], j.i[4], j.i[5],
                      j.z[0], j.z[1], j.z[2], j.z[3], j.z[4], j.z[5]);
 }
 
-// Bitwise equality of two outputs of `width`-pixel rows; the message gives the first few
-// differing pixels.
+// Bitwise equality of two outputs of `width`-pixel rows (no poisoned outputs), with testkit's
+// message: the first differing pixels.
 template <class T>
 ::testing::AssertionResult sameBits(const std::vector<T>& expected, const std::vector<T>& actual, unsigned width) {
-  if (expected.size() != actual.size())
-    return ::testing::AssertionFailure() << "sizes differ: " << expected.size() << " vs " << actual.size();
-  size_t differing = 0;
-  std::string examples;
-  for (size_t i = 0; i < expected.size(); ++i)
-    if (std::memcmp(&expected[i], &actual[i], sizeof(T)) != 0) {
-      if (++differing <= 3)
-        examples += fmt::format("\n  ({}, {}): expected {}, got {}", i % width, i / width, show(expected[i]),
-                                show(actual[i]));
-    }
-  if (differing == 0) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << differing << " of " << expected.size() << " elements differ" << examples;
+  return testkit::sameBits(expected, actual, width, "backend", false);
 }
 
 }  // namespace slamperf::dnaslamtest
