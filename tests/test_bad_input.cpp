@@ -411,7 +411,7 @@ TEST(BadInputMemory, VolumeBeyondTheMemoryLimitNamesTheParameterBeforeAllocating
       uint64_t vmKb = 0;
       for (std::string line; std::getline(status, line);)
         if (line.rfind("VmSize:", 0) == 0) vmKb = std::stoull(line.substr(7));
-      const rlimit limit = {rlim_t(vmKb * 1024 + 1000000000ull), RLIM_INFINITY};
+      const rlimit limit = {rlim_t(vmKb * 1024 + 2000000000ull), RLIM_INFINITY};  // "1.9 GB", not "1000 MB"
       setrlimit(RLIMIT_AS, &limit);
       RunOptions options;
       options.backend = "cpp";
@@ -443,7 +443,7 @@ TEST(BadInputMemory, VolumeBeyondTheMemoryLimitNamesTheParameterBeforeAllocating
 
 // A GPU's memory cannot be exhausted here; the check it gets is tested on made-up figures.
 TEST(BadInputMemory, VolumeBeyondADevicesMemoryOrLargestBufferNamesTheParameter) {
-  const kfusion::MemoryNeeds needs{4294967296, 2000000};
+  const MemoryUse needs{"TSDF volume", 4294967296, "images", 2000000};
   EXPECT_NO_THROW(checkFitsDevice("volume.resolution=1024", needs, {80000000000, 80000000000, "test"}, "GPU"));
   EXPECT_EQ(errorOf([&] { checkFitsDevice("volume.resolution=1024", needs, {3000000000, 6000000000, "free (test)"}, "GPU"); }),
             "volume.resolution=1024 needs 4.3 GB of device memory for the TSDF volume and 2 MB for images; GPU has "
