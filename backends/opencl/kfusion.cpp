@@ -5,8 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdlib>
-#include <cstring>
 
 #include <fmt/format.h>
 
@@ -48,15 +46,8 @@ struct Shapes {
   std::array<size_t, 2> raySegments;
 };
 
-// SLAMPERF_OPENCL_LAYOUT=gpu|cpu overrides the choice by device type (a development aid: it
-// lets PoCL run, and the tests check, the GPU layout).
 Shapes shapesFor(const DeviceEntry& d) {
-  bool cpu = d.isCpu();
-  if (const char* layout = std::getenv("SLAMPERF_OPENCL_LAYOUT"); layout && *layout) {
-    if (std::string(layout) != "cpu" && std::string(layout) != "gpu")
-      throw Error(fmt::format("SLAMPERF_OPENCL_LAYOUT={}: expected cpu or gpu", layout));
-    cpu = std::string(layout) == "cpu";
-  }
+  const bool cpu = cpuLayout(d);
   if (cpu)
     return {{64, 1}, 16, {8, 8}, {8, 1}, true, true, 8, 64, std::max<size_t>(4 * d.computeUnits, 1), true, {1, 8}};
   return {{32, 8}, 1,     {32, 8}, {32, 8}, false, false, 1, 256, std::clamp<size_t>(2 * d.computeUnits, 1, 1024),
@@ -82,11 +73,11 @@ class OpenCLKFusion final : public kfusion::Kernels {
   explicit OpenCLKFusion(const DeviceEntry& entry)
       : device_(std::make_shared<Queue>(contextFor(entry))),
         shapes_(shapesFor(entry)),
-        sumBytes_(entry.fp64 ? sizeof(double) : sizeof(float)) {
+        partials_(device_.sharedQueue(), entry.fp64) {
     std::string origin;
     const std::vector<SourceFile> sources = programSources({"common.cl", "kfusion.cl"}, origin);
-    const std::string defines = fmt::format("-DPIXELS_PER_ITEM={} -DRAY_SEGMENT={}{}", shapes_.pixelsPerItem, kRaySegment,
-                                            entry.fp64 ? " -DREDUCE_IN_DOUBLE=1" : "");
+    const std::string defines =
+        fmt::format("-DPIXELS_PER_ITEM={} -DRAY_SEGMENT={} {}", shapes_.pixelsPerItem, kRaySegment, partials_.defines());
     const cl_program program = contextFor(entry)->program(sources, origin, defines);
     mm2meters_ = Kernel(program, "mm2meters");
     bilateralFilter_ = Kernel(program, "bilateralFilter");
@@ -102,14 +93,10 @@ class OpenCLKFusion final : public kfusion::Kernels {
     renderTrack_ = Kernel(program, "renderTrack");
     renderVolume_ = Kernel(program, shapes_.raycastByLanes ? "renderVolumeLanes" : "renderVolume");
 
-    // The reduction's group size: a power of two the kernel and the local memory allow.
-    const size_t limit = std::min(reduce_.maxWorkGroupSize(entry.device),
-                                  size_t(entry.localMemory / (kfusion::kReductionSize * sumBytes_)));
-    while (shapes_.reduceItems > 1 && shapes_.reduceItems > limit) shapes_.reduceItems /= 2;
-    if (!shapes_.reduceByRows) ensurePartials(shapes_.reduceGroupsMax);
-    deepestItems_ = shapes_.reduceItems;
-    const size_t deepestLimit = deepestSample_.maxWorkGroupSize(entry.device);
-    while (deepestItems_ > 1 && deepestItems_ > deepestLimit) deepestItems_ /= 2;
+    shapes_.reduceItems =
+        reduce_.reductionGroupSize(entry, shapes_.reduceItems, kfusion::kReductionSize * partials_.sumBytes());
+    if (!shapes_.reduceByRows) partials_.reserve(shapes_.reduceGroupsMax * kfusion::kReductionSize);
+    deepestItems_ = deepestSample_.reductionGroupSize(entry, shapes_.reduceItems, sizeof(cl_uint));
     deepestBits_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), sizeof(cl_uint));
   }
 
@@ -163,25 +150,16 @@ class OpenCLKFusion final : public kfusion::Kernels {
     size_t groups;  // the number of partials
     if (shapes_.reduceByRows) {
       groups = size.y;
-      ensurePartials(std::max<size_t>(groups, 1));
-      reduce_.enqueue<1>(queue, {size.y}, {shapes_.reduceRowsGroup}, partials_->get(), in.buffer(), size.x, size.y,
+      partials_.reserve(groups * kfusion::kReductionSize);
+      reduce_.enqueue<1>(queue, {size.y}, {shapes_.reduceRowsGroup}, partials_.get(), in.buffer(), size.x, size.y,
                          in.size().x);
     } else {
       const size_t count = size_t(size.x) * size.y, items = shapes_.reduceItems;
       groups = std::clamp<size_t>((count + 4 * items - 1) / (4 * items), 1, shapes_.reduceGroupsMax);
-      reduce_.enqueue<1>(queue, {groups * items}, {items}, partials_->get(), in.buffer(), size.x, size.y, in.size().x,
-                         Kernel::LocalBytes{items * kfusion::kReductionSize * sumBytes_});
+      reduce_.enqueue<1>(queue, {groups * items}, {items}, partials_.get(), in.buffer(), size.x, size.y, in.size().x,
+                         Kernel::LocalBytes{items * kfusion::kReductionSize * partials_.sumBytes()});
     }
-    if (groups > 0) {
-      check(clEnqueueReadBuffer(queue.get(), partials_->get(), CL_TRUE, 0,
-                                groups * kfusion::kReductionSize * sumBytes_, partialsHost_.data(), 0, nullptr,
-                                queue.event()),
-            "clEnqueueReadBuffer (reduction)");
-      queue.enqueued();
-    }
-    std::array<double, kfusion::kReductionSize> total{};
-    for (size_t g = 0; g < groups; ++g)
-      for (int i = 0; i < kfusion::kReductionSize; ++i) total[i] += partial(g * kfusion::kReductionSize + i);
+    const std::array<double, kfusion::kReductionSize> total = partials_.total<kfusion::kReductionSize>(groups);
     Reduction result;
     for (int i = 0; i < kfusion::kReductionSize; ++i) result[i] = float(total[i]);
     return result;
@@ -247,26 +225,6 @@ class OpenCLKFusion final : public kfusion::Kernels {
                float4Of(ambient));
   }
 
-  // Room for `count` partials of 32 sums, on the device and here.
-  void ensurePartials(size_t count) {
-    const size_t bytes = count * kfusion::kReductionSize * sumBytes_;
-    if (partials_ && partials_->bytes() >= bytes) return;
-    partials_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), bytes);
-    partialsHost_.resize(bytes);
-  }
-
-  // The i-th partial sum of the last reduction, whichever precision the device summed in.
-  double partial(size_t i) const {
-    if (sumBytes_ == sizeof(double)) {
-      double v;
-      std::memcpy(&v, partialsHost_.data() + i * sizeof v, sizeof v);
-      return v;
-    }
-    float v;
-    std::memcpy(&v, partialsHost_.data() + i * sizeof v, sizeof v);
-    return v;
-  }
-
   // A work-item per pixel of an image of `size`, with these arguments.
   template <class... Args>
   void launchImage(Kernel& kernel, uint2 size, const Args&... args) {
@@ -294,9 +252,7 @@ class OpenCLKFusion final : public kfusion::Kernels {
       integrate_, deepestSample_, raycast_, renderDepth_, renderTrack_, renderVolume_;
   std::unique_ptr<DeviceBuffer> taps_;  // the bilateral filter's Gaussian, uploaded when it changes
   std::vector<float> tapsHost_;
-  size_t sumBytes_;                         // the reduction's sums: double or float
-  std::unique_ptr<DeviceBuffer> partials_;  // the reduction's per-row or per-group sums
-  std::vector<unsigned char> partialsHost_;
+  PartialSums partials_;  // the reduction's per-row or per-group sums
   std::unique_ptr<DeviceBuffer> deepestBits_;  // integrateRows' deepest depth sample, as float bits
   size_t deepestItems_ = 1;                    // deepestSample's work-group size, a power of two
 };

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -215,19 +216,38 @@ const DeviceEntry& selectDevice(const std::string& selector) {
                   selector, foundList(e)));
 }
 
+bool cpuLayout(const DeviceEntry& device) {
+  if (const char* layout = std::getenv("SLAMPERF_OPENCL_LAYOUT"); layout && *layout) {
+    if (std::string(layout) != "cpu" && std::string(layout) != "gpu")
+      throw Error(fmt::format("SLAMPERF_OPENCL_LAYOUT={}: expected cpu or gpu", layout));
+    return std::string(layout) == "cpu";
+  }
+  return device.isCpu();
+}
+
 // ---- sources and programs -------------------------------------------------------------------------
 
 std::vector<SourceFile> programSources(const std::vector<std::string>& names, std::string& origin) {
   std::vector<SourceFile> sources;
-  const char* folder = std::getenv("SLAMPERF_OPENCL_SOURCES");
-  if (folder && *folder) {
-    origin = folder;
+  const char* folders = std::getenv("SLAMPERF_OPENCL_SOURCES");
+  if (folders && *folders) {
+    origin = folders;
+    std::vector<std::string> searched;
+    for (size_t start = 0, end;; start = end + 1) {
+      end = std::min(origin.find(':', start), origin.size());
+      if (end > start) searched.push_back(origin.substr(start, end - start));
+      if (end == origin.size()) break;
+    }
     for (const std::string& name : names) {
-      const std::string path = std::string(folder) + "/" + name;
-      std::ifstream in(path, std::ios::binary);
-      if (!in)
-        throw Error(fmt::format("OpenCL: cannot read {} (SLAMPERF_OPENCL_SOURCES={} must hold {})", path,
-                                folder, fmt::join(names, ", ")));
+      std::ifstream in;
+      for (const std::string& folder : searched) {
+        in.open(folder + "/" + name, std::ios::binary);
+        if (in) break;
+        in.clear();
+      }
+      if (!in.is_open())
+        throw Error(fmt::format("OpenCL: cannot read {} in {} (SLAMPERF_OPENCL_SOURCES={} must hold {})", name,
+                                fmt::join(searched, " or "), folders, fmt::join(names, ", ")));
       std::ostringstream text;
       text << in.rdbuf();
       sources.push_back({name, text.str()});
@@ -538,6 +558,47 @@ size_t Kernel::maxWorkGroupSize(cl_device_id device) const {
                                    &maxWorkGroupSize_, nullptr),
           "clGetKernelWorkGroupInfo");
   return maxWorkGroupSize_;
+}
+
+size_t Kernel::reductionGroupSize(const DeviceEntry& device, size_t preferred, size_t localBytesPerItem) const {
+  const size_t limit =
+      std::min(maxWorkGroupSize(device.device), size_t(device.localMemory / std::max<size_t>(localBytesPerItem, 1)));
+  size_t items = preferred;
+  while (items > 1 && items > limit) items /= 2;
+  return items;
+}
+
+// ---- reductions' partial sums ----
+
+PartialSums::PartialSums(std::shared_ptr<Queue> queue, bool inDouble)
+    : queue_(std::move(queue)), sumBytes_(inDouble ? sizeof(double) : sizeof(float)) {}
+
+void PartialSums::reserve(size_t values) {
+  const size_t bytes = std::max<size_t>(values, 1) * sumBytes_;
+  if (buffer_ && buffer_->bytes() >= bytes) return;
+  buffer_ = std::make_unique<DeviceBuffer>(queue_, bytes);
+  host_.resize(bytes);
+}
+
+void PartialSums::read(size_t values) {
+  if (values == 0) return;
+  if (!buffer_ || values * sumBytes_ > buffer_->bytes())
+    throw Error(fmt::format("OpenCL: reading {} partial sums from a buffer reserved for fewer", values));
+  check(clEnqueueReadBuffer(queue_->get(), buffer_->get(), CL_TRUE, 0, values * sumBytes_, host_.data(), 0,
+                            nullptr, queue_->event()),
+        "clEnqueueReadBuffer (partial sums)");
+  queue_->enqueued();
+}
+
+double PartialSums::value(size_t i) const {
+  if (sumBytes_ == sizeof(double)) {
+    double v;
+    std::memcpy(&v, host_.data() + i * sizeof v, sizeof v);
+    return v;
+  }
+  float v;
+  std::memcpy(&v, host_.data() + i * sizeof v, sizeof v);
+  return v;
 }
 
 }  // namespace slamperf::opencl

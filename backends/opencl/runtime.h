@@ -68,15 +68,25 @@ const Enumeration& enumerate();
 // platform vendor contains it (case-insensitive). Throws Error listing what was found.
 const DeviceEntry& selectDevice(const std::string& selector);
 
+// Whether kernel sets use their CPU work-group layout on this device (rows of items, work inside
+// an item that the compiler vectorises) rather than their GPU one (tiles of whole warps): by
+// device type, unless SLAMPERF_OPENCL_LAYOUT=cpu|gpu says otherwise (a development aid that lets
+// PoCL run, and the tests check, the GPU layout). Throws Error for another value.
+bool cpuLayout(const DeviceEntry& device);
+
 // One .cl file of a program.
 struct SourceFile {
   std::string name;
   std::string text;
 };
 
-// The program sources, in build order: those embedded at build time, or, when the environment
-// variable SLAMPERF_OPENCL_SOURCES names a folder (a development aid), the same files read from
-// there. `origin` says which ("embedded" or the folder). Throws Error for a missing file.
+// The program sources, in build order, by their embedded names: a .cl file of backends/opencl/cl by
+// its file name ("kfusion.cl"), shared math of kernels/ by its path below kernels/
+// ("common/portable.h"). They are those embedded at build time, or, when the environment variable
+// SLAMPERF_OPENCL_SOURCES lists folders (a development aid: `folder[:folder...]`), the files
+// <folder>/<name> of the first folder that has each, e.g.
+// SLAMPERF_OPENCL_SOURCES=backends/opencl/cl:kernels for the source tree's own. `origin` says
+// which ("embedded" or the folders). Throws Error for a file in none of them.
 std::vector<SourceFile> programSources(const std::vector<std::string>& names, std::string& origin);
 
 // A context on one device, with the programs built for it. Shared by every Kernels object on the
@@ -248,6 +258,9 @@ class Kernel {
   }
   // The largest work-group this kernel can run with on the device (asked once).
   size_t maxWorkGroupSize(cl_device_id device) const;
+  // A work-group size for a tree reduction in local memory: `preferred` (a power of two) halved
+  // until the kernel and the device's local memory, at localBytesPerItem an item, allow it.
+  size_t reductionGroupSize(const DeviceEntry& device, size_t preferred, size_t localBytesPerItem) const;
   const std::string& name() const { return name_; }
 
  private:
@@ -268,6 +281,38 @@ class Kernel {
   cl_kernel kernel_ = nullptr;
   std::string name_;
   mutable size_t maxWorkGroupSize_ = 0;
+};
+
+// A reduction's partial sums (one per work-group or per row, each of a fixed number of values):
+// written by the kernel into get(), in double on devices with cl_khr_fp64 (whose programs are
+// built with defines() to match), else float; read back in one blocking read and added here, in
+// double, partial after partial, so the total does not depend on how the device scheduled groups.
+class PartialSums {
+ public:
+  PartialSums(std::shared_ptr<Queue> queue, bool inDouble);
+  // "-DREDUCE_IN_DOUBLE=1" where the sums are double, else "": for the program's build.
+  std::string defines() const { return sumBytes_ == sizeof(double) ? "-DREDUCE_IN_DOUBLE=1" : ""; }
+  size_t sumBytes() const { return sumBytes_; }
+  // Room for `values` sums on the device and here (kept when there is).
+  void reserve(size_t values);
+  cl_mem get() const { return buffer_ ? buffer_->get() : nullptr; }
+  // Reads `count` partials of N values (partial p's value k at p * N + k) and adds them up.
+  template <size_t N>
+  std::array<double, N> total(size_t count) {
+    read(count * N);
+    std::array<double, N> sums{};
+    for (size_t p = 0; p < count; ++p)
+      for (size_t k = 0; k < N; ++k) sums[k] += value(p * N + k);
+    return sums;
+  }
+
+ private:
+  void read(size_t values);
+  double value(size_t i) const;
+  std::shared_ptr<Queue> queue_;
+  size_t sumBytes_;
+  std::unique_ptr<DeviceBuffer> buffer_;
+  std::vector<unsigned char> host_;
 };
 
 }  // namespace slamperf::opencl
