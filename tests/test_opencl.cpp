@@ -27,6 +27,7 @@
 #include "kfusion/params.h"
 #include "kfusion_sequence.h"
 #include "metrics.h"
+#include "opencl/dnaslam.h"
 #include "opencl/kfusion.h"
 #include "opencl/runtime.h"
 #include "registry.h"
@@ -70,6 +71,21 @@ class ScopedEnv {
   std::string previous_;
 };
 
+// The programs' sources by their embedded names, and where each lives in the source tree: a .cl
+// file in backends/opencl/cl, shared math below kernels/.
+const std::vector<std::string> kKFusionSources = {"common.cl", "kfusion.cl"};
+const std::vector<std::string> kDnaSlamSources = {"common/portable.h", "dnaslam/math.h", "dnaslam.cl"};
+std::vector<std::string> everySource() {
+  std::vector<std::string> names = kKFusionSources;
+  names.insert(names.end(), kDnaSlamSources.begin(), kDnaSlamSources.end());
+  return names;
+}
+bool isClFile(const std::string& name) { return name.size() > 3 && name.compare(name.size() - 3, 3, ".cl") == 0; }
+std::string treePath(const std::string& name) {
+  return std::string(SLAMPERF_SOURCE_DIR) + (isClFile(name) ? "/backends/opencl/cl/" : "/kernels/") + name;
+}
+const std::string kTreeKernels = std::string(SLAMPERF_SOURCE_DIR) + "/kernels";
+
 // A fresh folder holding the embedded sources, with `edit` applied to kfusion.cl's text.
 std::string sourceCopy(const std::string& tag, const std::function<void(std::string&)>& edit) {
   const fs::path folder = fs::temp_directory_path() / fmt::format("slamperf-opencl-{}-{}", tag, getpid());
@@ -85,7 +101,7 @@ std::string sourceCopy(const std::string& tag, const std::function<void(std::str
 
 void replaceOnce(std::string& text, const std::string& from, const std::string& to) {
   const size_t at = text.find(from);
-  ASSERT_NE(at, std::string::npos) << "'" << from << "' is not in kfusion.cl";
+  ASSERT_NE(at, std::string::npos) << "'" << from << "' is not in the source";
   text.replace(at, from.size(), to);
 }
 
@@ -200,8 +216,8 @@ TEST(OpenCLDevices, BuildsWithIeeeDivideSqrtWhereOfferedAndSaysSo) {
 
 TEST(OpenCLSources, EmbeddedSourcesAreTheFilesOfTheSourceTree) {
   std::string origin;
-  for (const opencl::SourceFile& file : opencl::programSources({"common.cl", "kfusion.cl"}, origin)) {
-    std::ifstream in(std::string(SLAMPERF_SOURCE_DIR) + "/backends/opencl/cl/" + file.name, std::ios::binary);
+  for (const opencl::SourceFile& file : opencl::programSources(everySource(), origin)) {
+    std::ifstream in(treePath(file.name), std::ios::binary);
     ASSERT_TRUE(in) << file.name;
     const std::string onDisk((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     EXPECT_EQ(file.text, onDisk) << file.name << " changed since the build embedded it: rebuild";
@@ -226,10 +242,20 @@ std::string withoutComments(const std::string& text) {
 }
 
 // Contraction of a * b + c into an FMA rounds once where C++ (-ffp-contract=off) rounds twice:
-// every file turns it off before any code, so each stays right if the other is replaced.
+// every .cl file turns it off before any code, so each stays right if the other is replaced; the
+// shared headers' dialect (common/portable.h, the first file of a program that uses it) turns it
+// off for OpenCL C itself.
 TEST(OpenCLSources, EveryFileTurnsContractionOffFirst) {
   std::string origin;
-  for (const opencl::SourceFile& file : opencl::programSources({"common.cl", "kfusion.cl"}, origin)) {
+  std::vector<std::string> clFiles;
+  for (const std::string& name : everySource())
+    if (isClFile(name)) clFiles.push_back(name);
+  EXPECT_EQ(kDnaSlamSources.front(), "common/portable.h");
+  const std::string portable = withoutComments(opencl::programSources({"common/portable.h"}, origin)[0].text);
+  const size_t pragma = portable.find("#pragma OPENCL FP_CONTRACT OFF");
+  EXPECT_NE(pragma, std::string::npos);
+  EXPECT_LT(pragma, portable.find("#else")) << "in the OpenCL C branch";
+  for (const opencl::SourceFile& file : opencl::programSources(clFiles, origin)) {
     std::istringstream code(withoutComments(file.text));
     std::string line;
     while (std::getline(code, line) && line.find_first_not_of(" \t\r") == std::string::npos) {
@@ -246,7 +272,7 @@ TEST(OpenCLSources, UseNoBuiltInLooserThanC) {
       R"(rootn|rsqrt|cbrt|hypot|sin|cos|tan|sincos|asin|acos|atan|atan2|sinh|cosh|tanh|erf|erfc|tgamma|)"
       R"(lgamma|mad|fma|dot|length|distance|normalize|cross)\s*\()");
   std::string origin;
-  for (const opencl::SourceFile& file : opencl::programSources({"common.cl", "kfusion.cl"}, origin)) {
+  for (const opencl::SourceFile& file : opencl::programSources(everySource(), origin)) {
     const std::string code = withoutComments(file.text);
     std::smatch found;
     EXPECT_FALSE(std::regex_search(code, found, looser)) << file.name << " calls " << found.str();
@@ -268,6 +294,61 @@ TEST(OpenCLSources, FolderReplacesTheEmbeddedSources) {
   DeviceImage<uchar4> out(kernels->device(), {4, 1});
   kernels->renderTrack(out, in);
   EXPECT_EQ(out.download()[0].x, 77);
+  fs::remove_all(folder);
+}
+
+// OpenCL C has no include path: a shared header includes nothing when compiled as OpenCL C (the
+// program prepends what it needs), every #include sitting in a branch for C++ and CUDA only.
+TEST(OpenCLSources, SharedHeadersIncludeNothingInOpenCL) {
+  std::string origin;
+  for (const opencl::SourceFile& file : opencl::programSources(kDnaSlamSources, origin)) {
+    if (isClFile(file.name)) continue;
+    std::istringstream code(withoutComments(file.text));
+    std::vector<std::string> open;  // the conditions of the #if blocks around the current line
+    std::string line;
+    while (std::getline(code, line)) {
+      const size_t start = line.find_first_not_of(" \t");
+      if (start == std::string::npos || line[start] != '#') continue;
+      const std::string directive = line.substr(start, line.find_last_not_of(" \t\r") + 1 - start);
+      if (directive.rfind("#if", 0) == 0) {
+        open.push_back(directive);
+      } else if (directive.rfind("#else", 0) == 0 && !open.empty()) {
+        open.back() = "#else of " + open.back();
+      } else if (directive.rfind("#endif", 0) == 0 && !open.empty()) {
+        open.pop_back();
+      } else if (directive.rfind("#include", 0) == 0) {
+        const bool guarded = std::any_of(open.begin(), open.end(), [](const std::string& c) {
+          return c == "#if !defined(__OPENCL_VERSION__)" || c == "#else of #if defined(__OPENCL_VERSION__)";
+        });
+        EXPECT_TRUE(guarded) << file.name << ": '" << directive << "' is not inside #if !defined(__OPENCL_VERSION__)";
+      }
+    }
+  }
+}
+
+// SLAMPERF_OPENCL_SOURCES lists folders; each file comes from the first that has it, so a folder
+// of edited .cl files can sit before the source tree's kernels/.
+TEST(OpenCLSources, FoldersAreSearchedInOrder) {
+  const fs::path folder = fs::temp_directory_path() / fmt::format("slamperf-opencl-folders-{}", getpid());
+  fs::create_directories(folder);
+  std::ofstream(folder / "dnaslam.cl", std::ios::binary) << "// edited\n";
+  const std::string folders = folder.string() + ":" + kTreeKernels;
+  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folders);
+  std::string origin;
+  const std::vector<opencl::SourceFile> files = opencl::programSources(kDnaSlamSources, origin);
+  EXPECT_EQ(origin, folders);
+  ASSERT_EQ(files.size(), 3u);
+  EXPECT_EQ(files[2].text, "// edited\n");
+  std::ifstream math(treePath("dnaslam/math.h"), std::ios::binary);
+  EXPECT_EQ(files[1].text, std::string((std::istreambuf_iterator<char>(math)), std::istreambuf_iterator<char>()));
+  try {
+    opencl::programSources({"nowhere.cl"}, origin);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nowhere.cl in " + folder.string() + " or " + kTreeKernels),
+              std::string::npos)
+        << e.what();
+  }
   fs::remove_all(folder);
 }
 
@@ -302,6 +383,31 @@ TEST(OpenCLSources, CompileErrorReportsTheBuildLog) {
     EXPECT_NE(message.find("build log"), std::string::npos) << message;
     EXPECT_NE(message.find("undeclared_identifier_in_bilateral"), std::string::npos) << message;
     EXPECT_NE(message.find(folder), std::string::npos) << "names where the sources came from: " << message;
+  }
+  fs::remove_all(folder);
+}
+
+// The DNA-SLAM program too: a compile error in dnaslam.cl (here taken from a folder, with the
+// shared headers from the source tree) is an Error with the build log naming the file.
+TEST(OpenCLSources, DnaSlamCompileErrorReportsTheBuildLog) {
+  SKIP_WITHOUT_OPENCL_DEVICE();
+  const fs::path folder = fs::temp_directory_path() / fmt::format("slamperf-opencl-dnabroken-{}", getpid());
+  fs::create_directories(folder);
+  std::ifstream in(treePath("dnaslam.cl"), std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  replaceOnce(text, "  intensity[i] = dna_intensity(rgb, i);",
+              "  undeclared_identifier_in_preprocess = 1;\n  intensity[i] = dna_intensity(rgb, i);");
+  std::ofstream(folder / "dnaslam.cl", std::ios::binary) << text;
+  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder.string() + ":" + kTreeKernels);
+  try {
+    opencl::makeDnaSlamKernels("");
+    ADD_FAILURE() << "the broken source built";
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    std::printf("%s\n", message.c_str());
+    EXPECT_NE(message.find("build log"), std::string::npos) << message;
+    EXPECT_NE(message.find("undeclared_identifier_in_preprocess"), std::string::npos) << message;
+    EXPECT_NE(message.find("dnaslam.cl"), std::string::npos) << message;
   }
   fs::remove_all(folder);
 }

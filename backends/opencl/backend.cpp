@@ -3,6 +3,7 @@
 #include "registry.h"
 
 #ifdef SLAMPERF_HAVE_OPENCL
+#include "opencl/dnaslam.h"
 #include "opencl/kfusion.h"
 #endif
 
@@ -11,10 +12,12 @@ namespace slamperf {
 void registerOpenclBackend(BackendRegistry& registry) {
   BackendEntry backend{"opencl", {}, {gpuDeviceParam()}, {}};
   KernelsEntry kfusion{"kfusion", "opencl", {}, {}};
+  KernelsEntry dnaslam{"dnaslam", "opencl", {}, {}};
 #ifdef SLAMPERF_HAVE_OPENCL
   backend.status = opencl::status;
   backend.devices = opencl::describeDevices;
   kfusion.make = [](const ParamSet& params) { return opencl::makeKFusionKernels(params); };
+  dnaslam.make = [](const ParamSet& params) { return opencl::makeDnaSlamKernels(params); };
 #else
   backend.status = [] {
     return BackendStatus{"opencl", false,
@@ -23,6 +26,7 @@ void registerOpenclBackend(BackendRegistry& registry) {
 #endif
   registry.add(std::move(backend));
   registry.add(std::move(kfusion));
+  registry.add(std::move(dnaslam));
 }
 
 }  // namespace slamperf

@@ -1,5 +1,6 @@
-// The .cl files of backends/opencl/cl, embedded into the binary at build time: opencl.cmake runs
-// embed_sources.cmake, which writes them as raw string literals into a generated source file.
+// The OpenCL C sources, embedded into the binary at build time: the .cl files of
+// backends/opencl/cl and the shared per-element math of kernels/ that opencl.cmake lists;
+// embed_sources.cmake writes them as raw string literals into a generated source file.
 #pragma once
 
 #include <cstddef>
@@ -7,7 +8,7 @@
 namespace slamperf::opencl {
 
 struct EmbeddedSource {
-  const char* name;  // the file name, e.g. "kfusion.cl"
+  const char* name;  // a .cl file's name ("kfusion.cl"), a header's path below kernels/ ("dnaslam/math.h")
   const char* text;
 };
 

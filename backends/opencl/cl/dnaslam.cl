@@ -1,0 +1,117 @@
+// The DNA-SLAM kernels in OpenCL C: built after kernels/common/portable.h and kernels/dnaslam/math.h
+// (embedded as "common/portable.h" and "dnaslam/math.h"), whose dna_* functions compute every
+// pixel. This file holds only what OpenCL adds: each kernel's index, loads and stores around one
+// call of math.h, and the work-group reductions of scale and normalEquations.
+//
+// Images are dense (row stride = width). Per-pixel kernels run one work-item per pixel over a 2D
+// range rounded up to whole work-groups, so items outside the image return at once.
+#pragma OPENCL FP_CONTRACT OFF
+
+// ---- per-pixel kernels ----
+
+kernel void preprocess(global float* restrict intensity, global float* restrict depth,
+                       global const uchar* restrict rgb, global const ushort* restrict depthMm, int width,
+                       int height, float minDepth, float maxDepth) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  const int i = x + width * y;
+  intensity[i] = dna_intensity(rgb, i);
+  depth[i] = dna_depthMetres(depthMm, i, minDepth, maxDepth);
+}
+
+// (width, height): the coarser level's size; inWidth: the finer level's width.
+kernel void pyramid(global float* restrict intensity, global float* restrict depth,
+                    global const float* restrict intensityIn, global const float* restrict depthIn, int width,
+                    int height, int inWidth) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  intensity[x + width * y] = dna_downsampleIntensity(intensityIn, inWidth, x, y);
+  depth[x + width * y] = dna_downsampleDepth(depthIn, inWidth, x, y);
+}
+
+kernel void gradients(global float4* restrict gradient, global const float* restrict intensity,
+                      global const float* restrict depth, int width, int height) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  gradient[x + width * y] = dna_gradientPixel(intensity, depth, width, height, x, y);
+}
+
+kernel void residuals(global float4* restrict residual, global DnaJacobian* restrict jacobian,
+                      global const float* restrict refIntensity, global const float* restrict refDepth,
+                      global const float4* restrict refGradient, global const float* restrict intensity,
+                      global const float* restrict depth, global const float4* restrict gradient, int width,
+                      int height, DnaCamera camera, DnaWarp warp, DnaUncertainty uncertainty) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  const int i = x + width * y;
+  DnaJacobian J;
+  residual[i] = dna_residualPixel(refIntensity, refDepth, refGradient, intensity, depth, gradient, width, height, x,
+                                  y, camera, warp, uncertainty, &J);
+  jacobian[i] = J;
+}
+
+kernel void weights(global float* restrict weight, global const float4* restrict residual, int width, int height,
+                    DnaWhitening whitening) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= width || y >= height) return;
+  weight[x + width * y] = dna_weightPixel(residual[x + width * y], whitening);
+}
+
+// ---- reductions ----
+//
+// A 1D range of work-groups, each of a power of two items; item g of the range adds pixels g,
+// g + range, g + 2 range, ... (neighbouring items read neighbouring pixels), the group's items'
+// sums are added pairwise in local memory, and the group writes its sums to
+// partials[group * terms + k]. The host adds the groups' partials in group order. Sums are double
+// where the device has it (REDUCE_IN_DOUBLE, as the CPU backends), else float.
+
+#ifdef REDUCE_IN_DOUBLE
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+typedef double Sum;
+#else
+typedef float Sum;
+#endif
+
+// Adds each item's `terms` sums (sums[k]) over the work-group in scratch (terms x items values),
+// and stores the group's totals in its partials.
+static inline void groupSums(const Sum* sums, int terms, local Sum* scratch, global Sum* partials) {
+  const uint item = get_local_id(0), items = get_local_size(0);
+  for (int k = 0; k < terms; ++k) scratch[k * items + item] = sums[k];
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (uint span = items / 2; span > 0; span /= 2) {
+    if (item < span)
+      for (int k = 0; k < terms; ++k) scratch[k * items + item] += scratch[k * items + item + span];
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  for (uint k = item; k < (uint)terms; k += items) partials[get_group_id(0) * terms + k] = scratch[k * items];
+}
+
+#define DNA_SCALE_TERMS 4
+
+// dna_scaleTerms over `count` residual pixels: (w r_I^2, w r_I r~_Z, w r~_Z^2, valid) per group.
+kernel void scale(global Sum* restrict partials, global const float4* restrict residual, uint count,
+                  DnaWhitening whitening, local Sum* scratch) {
+  Sum sums[DNA_SCALE_TERMS] = {0, 0, 0, 0};
+  for (uint i = get_global_id(0); i < count; i += get_global_size(0)) {
+    const float4 t = dna_scaleTerms(residual[i], whitening);
+    sums[0] += t.x;
+    sums[1] += t.y;
+    sums[2] += t.z;
+    sums[3] += t.w;
+  }
+  groupSums(sums, DNA_SCALE_TERMS, scratch, partials);
+}
+
+// dna_normalTerms over `count` pixels: DNA_NORMAL_TERMS sums per group.
+kernel void normalEquations(global Sum* restrict partials, global const float4* restrict residual,
+                            global const DnaJacobian* restrict jacobian, global const float* restrict weight,
+                            uint count, DnaWhitening whitening, local Sum* scratch) {
+  Sum sums[DNA_NORMAL_TERMS];
+  for (int k = 0; k < DNA_NORMAL_TERMS; ++k) sums[k] = 0;
+  for (uint i = get_global_id(0); i < count; i += get_global_size(0)) {
+    float terms[DNA_NORMAL_TERMS];
+    dna_normalTerms(residual[i], jacobian[i], weight[i], whitening, terms);
+    for (int k = 0; k < DNA_NORMAL_TERMS; ++k) sums[k] += terms[k];
+  }
+  groupSums(sums, DNA_NORMAL_TERMS, scratch, partials);
+}
