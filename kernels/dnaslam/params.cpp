@@ -2,19 +2,9 @@
 
 #include <string>
 
+#include "common/camera_param.h"
+
 namespace slamperf::dnaslam {
-
-namespace {
-
-// A zero or negative focal length projects every point onto one pixel or mirrors the image: the
-// run would go ahead and report an accuracy that means nothing.
-std::string positiveFocalLengths(const std::vector<double>& camera) {
-  if (camera.size() == 4 && !(camera[0] > 0 && camera[1] > 0))
-    return "the focal lengths fx and fy (the first two numbers) must be above 0";
-  return "";
-}
-
-}  // namespace
 
 std::vector<ParamSpec> paramSpecs() {
   using T = ParamType;
@@ -33,6 +23,8 @@ std::vector<ParamSpec> paramSpecs() {
        "the scale estimate stops when its covariance changes by less than this, relatively"},
       {"dna.sigma0", T::real, "0.0005", 1e-6, 1, "dna: depth noise at zero depth (m)"},
       {"dna.sigma1", T::real, "0.001", 0, 1, "dna: depth noise growth with depth (m per m)"},
+      {"dna.sigma2", T::real, "0", 0, 1,
+       "dna: depth noise growth with the square of depth (m per m^2; structured light: about 0.002)"},
       {"dna.edge", T::real, "1", 0, 100, "dna: pixels of misregistration that scale |grad Z| into depth noise"},
       {"tracking", T::choice, "frame", 0, 0,
        "frame: against the previous frame; keyframe: against a keyframe, renewed on a motion threshold",
@@ -42,8 +34,7 @@ std::vector<ParamSpec> paramSpecs() {
       {"track.min_valid", T::real, "0.05", 0, 1, "a frame is tracked when this fraction of pixels has a residual"},
       {"depth.min", T::real, "0.1", 0, 100, "nearer depth is no reading (m)"},
       {"depth.max", T::real, "8", 0, 100, "farther depth is no reading (m)"},
-      {"camera", T::reals, "", -100000, 100000,
-       "fx,fy,cx,cy of the input image; empty: from the dataset", {}, {0, 4}, positiveFocalLengths},
+      cameraParamSpec(),
   };
 }
 
@@ -59,6 +50,7 @@ Params fromParams(const ParamSet& p) {
   d.scaleTolerance = float(p.real("tdist.scale_tolerance"));
   d.sigma0 = float(p.real("dna.sigma0"));
   d.sigma1 = float(p.real("dna.sigma1"));
+  d.sigma2 = float(p.real("dna.sigma2"));
   d.edge = float(p.real("dna.edge"));
   d.tracking = p.choice("tracking") == "keyframe" ? Tracking::keyframe : Tracking::frame;
   d.keyframeTranslation = float(p.real("keyframe.translation"));
@@ -66,8 +58,7 @@ Params fromParams(const ParamSet& p) {
   d.minValidFraction = float(p.real("track.min_valid"));
   d.minDepth = float(p.real("depth.min"));
   d.maxDepth = float(p.real("depth.max"));
-  const auto cam = p.reals("camera");
-  if (cam.size() == 4) d.camera = Intrinsics{float(cam[0]), float(cam[1]), float(cam[2]), float(cam[3])};
+  d.camera = cameraParam(p);
   return d;
 }
 
