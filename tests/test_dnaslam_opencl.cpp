@@ -159,12 +159,13 @@ ScaleSums scaleMagnitude(const std::vector<float4>& residual, const DnaWhitening
   return sums;
 }
 
-NormalEquations normalMagnitude(const std::vector<float4>& residual, const std::vector<DnaJacobian>& jacobian,
+NormalEquations normalMagnitude(const std::vector<float4>& residual, const std::vector<float>& jacobian,
                                 const std::vector<float>& weight, const DnaWhitening& m) {
   NormalEquations sums{};
+  const int pixels = int(residual.size());
   for (size_t i = 0; i < residual.size(); ++i) {
     float terms[DNA_NORMAL_TERMS];
-    dna_normalTerms(residual[i], jacobian[i], weight[i], m, terms);
+    dna_normalTerms(residual[i], dna_loadJacobian(&jacobian[i], pixels), weight[i], m, terms, 1);
     for (int k = 0; k < DNA_NORMAL_TERMS; ++k) sums[size_t(k)] += std::fabs(terms[k]);
   }
   return sums;
@@ -211,7 +212,7 @@ TEST_P(DnaSlamOpenCL, PyramidGivesCppBits) {
 TEST_P(DnaSlamOpenCL, GradientsGiveCppBits) {
   const RandomFrame f = randomFrame(rng_, kSize);  // with its gradients by dna_gradientPixel
   Kernels& k = *opencl_;
-  DeviceImage<float4> gradient = poisoned<float4>(k, kSize);
+  DeviceImage<float> gradient = poisoned<float>(k, gradientSize(kSize));
   k.gradients(gradient, uploaded(k, f.intensity, kSize), uploaded(k, f.depth, kSize));
   EXPECT_TRUE(matches(f.gradient, gradient.download(), kSize.x));
 }
@@ -224,10 +225,10 @@ TEST_P(DnaSlamOpenCL, ResidualsWeightsAndReductionsMatchCpp) {
     const RandomFrame reference = randomFrame(rng_, kSize), current = randomFrame(rng_, kSize);
     const DnaCamera camera = cameraFor(kSize);
     const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
-    const DnaUncertainty uncertainty{0.0005f, 0.001f, 1.0f, enabled};
+    const DnaUncertainty uncertainty{0.0005f, 0.001f, 0.002f, 1.0f, enabled};
     const DnaWhitening whitenings[2] = {whiteningOf({2e-3, 1e-4, 0.5}, 5), whiteningOf({1, 0, 1}, 0)};
     std::vector<float4> residual[2];
-    std::vector<DnaJacobian> jacobian[2];
+    std::vector<float> jacobian[2];
     std::vector<float> weight[2][2];
     ScaleSums scale[2][2];
     NormalEquations normal[2];
@@ -235,11 +236,11 @@ TEST_P(DnaSlamOpenCL, ResidualsWeightsAndReductionsMatchCpp) {
     for (int b = 0; b < 2; ++b) {
       Kernels& k = *both[b];
       const DeviceImage<float> ri = uploaded(k, reference.intensity, kSize), rz = uploaded(k, reference.depth, kSize);
-      const DeviceImage<float4> rg = uploaded(k, reference.gradient, kSize);
+      const DeviceImage<float> rg = uploaded(k, reference.gradient, gradientSize(kSize));
       const DeviceImage<float> ci = uploaded(k, current.intensity, kSize), cz = uploaded(k, current.depth, kSize);
-      const DeviceImage<float4> cg = uploaded(k, current.gradient, kSize);
+      const DeviceImage<float> cg = uploaded(k, current.gradient, gradientSize(kSize));
       DeviceImage<float4> r = poisoned<float4>(k, kSize);
-      DeviceImage<Jacobian> J = poisoned<Jacobian>(k, kSize);
+      DeviceImage<float> J = poisoned<float>(k, jacobianSize(kSize));
       k.residuals(r, J, {ri, rz, rg}, {ci, cz, cg}, camera, warp, uncertainty);
       residual[b] = r.download();
       jacobian[b] = J.download();
@@ -298,14 +299,14 @@ TEST_P(DnaSlamOpenCL, SyntheticFramePairMatchesCpp) {
   const Intrinsics in = *dataset->intrinsics();
   const DnaCamera camera{in.fx, in.fy, in.cx, in.cy};
   const DnaWarp warp = toWarp(frames[1].groundTruth.inverse() * frames[0].groundTruth);
-  const DnaUncertainty uncertainty{0.0005f, 0.001f, 1.0f, 1};
+  const DnaUncertainty uncertainty{0.0005f, 0.001f, 0.002f, 1.0f, 1};
   const DnaWhitening whitening = whiteningOf({2e-3, 1e-4, 0.5}, 5);
 
   struct Outputs {
     std::vector<std::vector<float>> images;  // both frames' intensity and depth at both levels
-    std::vector<std::vector<float4>> gradients;
+    std::vector<std::vector<float>> gradients;
     std::vector<float4> residual;
-    std::vector<DnaJacobian> jacobian;
+    std::vector<float> jacobian;
     std::vector<float> weight;
     ScaleSums scale;
     NormalEquations normal;
@@ -315,14 +316,14 @@ TEST_P(DnaSlamOpenCL, SyntheticFramePairMatchesCpp) {
     Kernels& k = *both[b];
     struct Level {
       DeviceImage<float> intensity, depth;
-      DeviceImage<float4> gradient;
+      DeviceImage<float> gradient;
     };
     std::vector<std::vector<Level>> levels(2);
     for (int f = 0; f < 2; ++f) {
       const DeviceImage<uint8_t> rgb = uploaded(k, frames[f].rgb, {3 * size.x, size.y});
       const DeviceImage<uint16_t> mm = uploaded(k, frames[f].depthMm, size);
-      levels[f].push_back({poisoned<float>(k, size), poisoned<float>(k, size), poisoned<float4>(k, size)});
-      levels[f].push_back({poisoned<float>(k, half), poisoned<float>(k, half), poisoned<float4>(k, half)});
+      levels[f].push_back({poisoned<float>(k, size), poisoned<float>(k, size), poisoned<float>(k, gradientSize(size))});
+      levels[f].push_back({poisoned<float>(k, half), poisoned<float>(k, half), poisoned<float>(k, gradientSize(half))});
       k.preprocess(levels[f][0].intensity, levels[f][0].depth, rgb, mm, 0.3f, 6.0f);
       k.pyramid(levels[f][1].intensity, levels[f][1].depth, levels[f][0].intensity, levels[f][0].depth);
       for (Level& l : levels[f]) {
@@ -334,7 +335,7 @@ TEST_P(DnaSlamOpenCL, SyntheticFramePairMatchesCpp) {
     }
     const Level &ref = levels[0][0], &cur = levels[1][0];
     DeviceImage<float4> r = poisoned<float4>(k, size);
-    DeviceImage<Jacobian> J = poisoned<Jacobian>(k, size);
+    DeviceImage<float> J = poisoned<float>(k, jacobianSize(size));
     k.residuals(r, J, {ref.intensity, ref.depth, ref.gradient}, {cur.intensity, cur.depth, cur.gradient}, camera,
                 warp, uncertainty);
     DeviceImage<float> w = poisoned<float>(k, size);

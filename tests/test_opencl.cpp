@@ -317,10 +317,13 @@ TEST(OpenCLSources, SharedHeadersIncludeNothingInOpenCL) {
       } else if (directive.rfind("#endif", 0) == 0 && !open.empty()) {
         open.pop_back();
       } else if (directive.rfind("#include", 0) == 0) {
+        // OpenCL C 1.0 and 1.1 define only __OPENCL_VERSION__, later ones also __OPENCL_C_VERSION__.
         const bool guarded = std::any_of(open.begin(), open.end(), [](const std::string& c) {
-          return c == "#if !defined(__OPENCL_VERSION__)" || c == "#else of #if defined(__OPENCL_VERSION__)";
+          return c == "#if !defined(__OPENCL_VERSION__)" || c == "#else of #if defined(__OPENCL_VERSION__)" ||
+                 c == "#if !defined(__OPENCL_C_VERSION__) && !defined(__OPENCL_VERSION__)" ||
+                 c == "#else of #if defined(__OPENCL_C_VERSION__) || defined(__OPENCL_VERSION__)";
         });
-        EXPECT_TRUE(guarded) << file.name << ": '" << directive << "' is not inside #if !defined(__OPENCL_VERSION__)";
+        EXPECT_TRUE(guarded) << file.name << ": '" << directive << "' is not inside a branch for C++ and CUDA only";
       }
     }
   }

@@ -17,13 +17,12 @@ using dnaslam::DnaCamera;
 using dnaslam::DnaUncertainty;
 using dnaslam::DnaWarp;
 using dnaslam::DnaWhitening;
-using dnaslam::Jacobian;
 using dnaslam::LevelImages;
 using dnaslam::NormalEquations;
 using dnaslam::ScaleSums;
 
 // Kernel arguments cross as they are: structs of 4-byte scalars, laid out alike by C++ and OpenCL C.
-static_assert(sizeof(DnaCamera) == 16 && sizeof(DnaWarp) == 48 && sizeof(DnaUncertainty) == 16 &&
+static_assert(sizeof(DnaCamera) == 16 && sizeof(DnaWarp) == 48 && sizeof(DnaUncertainty) == 20 &&
                   sizeof(DnaWhitening) == 16,
               "dnaslam.cl reads math.h's structs with the host's layout");
 
@@ -83,13 +82,13 @@ class OpenCLDnaSlam final : public dnaslam::Kernels {
                 int(size.x), int(size.y), int(intensityIn.size().x));
   }
 
-  void gradients(DeviceImage<float4>& gradient, const DeviceImage<float>& intensity,
+  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
                  const DeviceImage<float>& depth) override {
-    const uint2 size = gradient.size();
+    const uint2 size = intensity.size();
     launchImage(gradients_, size, gradient.buffer(), intensity.buffer(), depth.buffer(), int(size.x), int(size.y));
   }
 
-  void residuals(DeviceImage<float4>& residual, DeviceImage<Jacobian>& jacobian, const LevelImages& reference,
+  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
                  const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
                  const DnaUncertainty& uncertainty) override {
     const uint2 size = residual.size();
@@ -111,7 +110,7 @@ class OpenCLDnaSlam final : public dnaslam::Kernels {
     return partials_.total<kScaleTerms>(groups);
   }
 
-  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<Jacobian>& jacobian,
+  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
                                   const DeviceImage<float>& weight, const DnaWhitening& whitening) override {
     const size_t groups = reduce(normalEquations_, normalItems_, DNA_NORMAL_TERMS, residual.count(), residual.buffer(),
                                  jacobian.buffer(), weight.buffer(), cl_uint(residual.count()), whitening);

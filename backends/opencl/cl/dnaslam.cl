@@ -29,25 +29,25 @@ kernel void pyramid(global float* restrict intensity, global float* restrict dep
   depth[x + width * y] = dna_downsampleDepth(depthIn, inWidth, x, y);
 }
 
-kernel void gradients(global float4* restrict gradient, global const float* restrict intensity,
+// gradient: DNA_GRADIENT_PLANES planes of width x height (math.h).
+kernel void gradients(global float* restrict gradient, global const float* restrict intensity,
                       global const float* restrict depth, int width, int height) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
-  gradient[x + width * y] = dna_gradientPixel(intensity, depth, width, height, x, y);
+  dna_storeGradient(gradient, width * height, x + width * y, dna_gradientPixel(intensity, depth, width, height, x, y));
 }
 
-kernel void residuals(global float4* restrict residual, global DnaJacobian* restrict jacobian,
+// jacobian: DNA_JACOBIAN_PLANES planes, the gradients DNA_GRADIENT_PLANES, of width x height.
+kernel void residuals(global float4* restrict residual, global float* restrict jacobian,
                       global const float* restrict refIntensity, global const float* restrict refDepth,
-                      global const float4* restrict refGradient, global const float* restrict intensity,
-                      global const float* restrict depth, global const float4* restrict gradient, int width,
+                      global const float* restrict refGradient, global const float* restrict intensity,
+                      global const float* restrict depth, global const float* restrict gradient, int width,
                       int height, DnaCamera camera, DnaWarp warp, DnaUncertainty uncertainty) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
   const int i = x + width * y;
-  DnaJacobian J;
   residual[i] = dna_residualPixel(refIntensity, refDepth, refGradient, intensity, depth, gradient, width, height, x,
-                                  y, camera, warp, uncertainty, &J);
-  jacobian[i] = J;
+                                  y, camera, warp, uncertainty, jacobian + i, width * height);
 }
 
 kernel void weights(global float* restrict weight, global const float4* restrict residual, int width, int height,
@@ -102,15 +102,16 @@ kernel void scale(global Sum* restrict partials, global const float4* restrict r
   groupSums(sums, DNA_SCALE_TERMS, scratch, partials);
 }
 
-// dna_normalTerms over `count` pixels: DNA_NORMAL_TERMS sums per group.
+// dna_normalTerms over `count` pixels (jacobian: DNA_JACOBIAN_PLANES planes of count): DNA_NORMAL_TERMS
+// sums per group.
 kernel void normalEquations(global Sum* restrict partials, global const float4* restrict residual,
-                            global const DnaJacobian* restrict jacobian, global const float* restrict weight,
+                            global const float* restrict jacobian, global const float* restrict weight,
                             uint count, DnaWhitening whitening, local Sum* scratch) {
   Sum sums[DNA_NORMAL_TERMS];
   for (int k = 0; k < DNA_NORMAL_TERMS; ++k) sums[k] = 0;
   for (uint i = get_global_id(0); i < count; i += get_global_size(0)) {
     float terms[DNA_NORMAL_TERMS];
-    dna_normalTerms(residual[i], jacobian[i], weight[i], whitening, terms);
+    dna_normalTerms(residual[i], dna_loadJacobian(jacobian + i, (int)count), weight[i], whitening, terms, 1);
     for (int k = 0; k < DNA_NORMAL_TERMS; ++k) sums[k] += terms[k];
   }
   groupSums(sums, DNA_NORMAL_TERMS, scratch, partials);
