@@ -34,7 +34,8 @@ kernel void gradients(global float* restrict gradient, global const float* restr
                       global const float* restrict depth, int width, int height) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
-  dna_storeGradient(gradient, width * height, x + width * y, dna_gradientPixel(intensity, depth, width, height, x, y));
+  dna_storeGradient(gradient, width * height, x + width * y, dna_gradientPixel(intensity, depth, width, height, x, y),
+                    dna_depthBreakPixel(depth, width, height, x, y));
 }
 
 // jacobian: DNA_JACOBIAN_PLANES planes, the gradients DNA_GRADIENT_PLANES, of width x height.
