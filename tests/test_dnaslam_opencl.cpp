@@ -31,7 +31,7 @@
 #include "dnaslam/math.h"
 #include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
-#include "dnaslam_test_inputs.h"
+#include "testing/dnaslam_inputs.h"
 #include "opencl/dnaslam.h"
 #include "opencl/runtime.h"
 
@@ -224,7 +224,7 @@ TEST_P(DnaSlamOpenCL, ResidualsWeightsAndReductionsMatchCpp) {
     SCOPED_TRACE(enabled ? "dna uncertainty" : "no uncertainty");
     const RandomFrame reference = randomFrame(rng_, kSize), current = randomFrame(rng_, kSize);
     const DnaCamera camera = cameraFor(kSize);
-    const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+    const DnaWarp warp = toWarp(smallMotion(rng_, 0.05, 0.03));
     const DnaUncertainty uncertainty{0.0005f, 0.001f, 0.002f, 1.0f, enabled};
     const DnaWhitening whitenings[2] = {whiteningOf({2e-3, 1e-4, 0.5}, 5), whiteningOf({1, 0, 1}, 0)};
     std::vector<float4> residual[2];
