@@ -3,6 +3,7 @@
 #include "registry.h"
 
 #ifdef SLAMPERF_HAVE_CUDA
+#include "cuda/dnaslam.h"
 #include "cuda/kfusion.h"
 #endif
 
@@ -29,6 +30,16 @@ void registerCudaBackend(BackendRegistry& registry) {
         "visits every voxel; to compare with the copy bandwidth); the same volume either way",
         {"culled", "sweep"}}},
       {}};
+  KernelsEntry dnaslam{
+      "dnaslam",
+      "cuda",
+      {{"cuda.reduction", ParamType::choice, "shuffle", 0, 0,
+        "CUDA: how scale and normalEquations sum over the image (in double): atomic (an atomicAdd per pixel and "
+        "value), shuffle (warp shuffles, an atomicAdd per block and value), grid (shuffles, the blocks' sums added "
+        "in order by the last block: deterministic), thrust (transform_reduce), thrust_by_key (reduce_by_key over "
+        "a pixel x value expansion), cub (BlockReduce, then DeviceReduce)",
+        {"atomic", "shuffle", "grid", "thrust", "thrust_by_key", "cub"}}},
+      {}};
 #ifdef SLAMPERF_HAVE_CUDA
   backend.status = [] {
     BackendStatus status = cuda::status();
@@ -36,6 +47,7 @@ void registerCudaBackend(BackendRegistry& registry) {
     return status;
   };
   kfusion.make = [](const ParamSet& params) { return cuda::makeKFusionKernels(params); };
+  dnaslam.make = [](const ParamSet& params) { return cuda::makeDnaSlamKernels(params); };
 #else
   backend.status = [] {
     return BackendStatus{"cuda", false, "not compiled in: configure with nvcc on PATH (SLAMPERF_WITH_CUDA)"};
@@ -43,6 +55,7 @@ void registerCudaBackend(BackendRegistry& registry) {
 #endif
   registry.add(std::move(backend));
   registry.add(std::move(kfusion));
+  registry.add(std::move(dnaslam));
 }
 
 }  // namespace slamperf

@@ -3,22 +3,27 @@
 # are CUDA, compiled by nvcc for CMAKE_CUDA_ARCHITECTURES (default 90, cmake/Optional.cmake). No
 # Eigen or other host-only library in the .cu files.
 #
-# The kernels are compiled twice from one source (cuda/kernels.cuh): kernels_exact.cu with
-# -fmad=false (every multiply and add rounded as written, as the CPU backends round when their
-# compiler does not contract either) and kernels_fused.cu with nvcc's default FMA contraction.
+# The kernels are compiled twice from one source per set (cuda/kernels.cuh for KinectFusion,
+# cuda/dnaslam_kernels.cuh for DNA-SLAM): *_exact.cu with -fmad=false (every multiply and add
+# rounded as written, as the CPU backends round when their compiler does not contract either) and
+# *_fused.cu with nvcc's default FMA contraction.
 # The backend uses the exact ones unless asked for the fused ones (cuda::Options, or the run
 # parameter cuda.fmad where the registry declares it); the benchmarks measure both.
 add_library(slamperf_backend_cuda STATIC
   cuda/device.cpp
+  cuda/dnaslam.cpp
   cuda/icp.cpp
   cuda/kfusion.cpp
   cuda/runtime.cpp
   cuda/kernels_exact.cu
-  cuda/kernels_fused.cu)
-set_source_files_properties(cuda/kernels_exact.cu PROPERTIES COMPILE_OPTIONS "-fmad=false")
+  cuda/kernels_fused.cu
+  cuda/dnaslam_kernels_exact.cu
+  cuda/dnaslam_kernels_fused.cu)
+set_source_files_properties(cuda/kernels_exact.cu cuda/dnaslam_kernels_exact.cu PROPERTIES COMPILE_OPTIONS "-fmad=false")
 target_include_directories(slamperf_backend_cuda PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slamperf_backend_cuda PUBLIC slamperf_kernels CUDA::cudart)
-# Consumers (tests, benchmarks) see SLAMPERF_HAVE_CUDA and may include cuda/kfusion.h and cuda/icp.h.
+# Consumers (tests, benchmarks) see SLAMPERF_HAVE_CUDA and may include cuda/kfusion.h, cuda/icp.h and
+# cuda/dnaslam.h.
 string(REPLACE ";" "," SLAMPERF_CUDA_ARCHITECTURES_TEXT "${CMAKE_CUDA_ARCHITECTURES}")
 target_compile_definitions(slamperf_backend_cuda
   PUBLIC SLAMPERF_HAVE_CUDA=1

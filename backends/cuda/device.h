@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/device.h"
+#include "common/image.h"
 #include "cuda/runtime.h"
 
 namespace slamperf::cuda {
@@ -82,6 +83,15 @@ void* deviceAddress(const Buffer& buffer);
 template <class T>
 T* devicePointer(const DeviceImage<T>& image) {
   return static_cast<T*>(deviceAddress(image.buffer()));
+}
+// Views of backend images for the kernels of any set (an Error if an image belongs to another backend).
+template <class T>
+ImageView<T> deviceView(DeviceImage<T>& image) {
+  return {devicePointer(image), image.size()};
+}
+template <class T>
+ImageView<const T> deviceView(const DeviceImage<T>& image) {
+  return {devicePointer(image), image.size()};
 }
 
 // Kernel times from a pair of CUDA events recorded on the stream around each call (no host

@@ -66,15 +66,7 @@ class CudaKFusionKernels final : public kfusion::Kernels {
   bool stagingInUse_ = false;
 };
 
-// Views of backend images for the kernels (an Error if an image belongs to another backend).
-template <class T>
-ImageView<T> deviceView(DeviceImage<T>& image) {
-  return {devicePointer(image), image.size()};
-}
-template <class T>
-ImageView<const T> deviceView(const DeviceImage<T>& image) {
-  return {devicePointer(image), image.size()};
-}
+// A view of a backend volume for the kernels (deviceView of images is in cuda/device.h).
 kfusion::VolumeView deviceView(const kfusion::DeviceVolume& volume);
 
 }  // namespace slamperf::cuda

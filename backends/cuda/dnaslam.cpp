@@ -1,0 +1,213 @@
+// The CUDA backend's DNA-SLAM kernels, host side: the checks of what would reach outside an image
+// on the device, and launches of cuda/dnaslam_launch.h's table on the backend's stream. The
+// reductions' scratch is allocated once, when the kernels are made (thrust_by_key's expansion when
+// an image first needs it, and again only for a larger one); each reduction moves only its totals
+// to the host, in one copy. Kernel times come from the device's timer (CudaTimer: events).
+#include "cuda/dnaslam.h"
+
+#include <fmt/format.h>
+
+#include <cstring>
+#include <vector>
+
+#include "common/checks.h"
+#include "cuda/device.h"
+#include "cuda/dnaslam_launch.h"
+#include "cuda/kfusion.h"
+
+namespace slamperf::cuda {
+
+namespace {
+
+using dnaslam::Jacobian;
+using dnaslam::NormalEquations;
+using dnaslam::ScaleSums;
+
+std::vector<std::string> kernelNames() {
+  std::vector<std::string> names;
+  for (const dnaslam::KernelInfo& k : dnaslam::kKernels) names.push_back(k.name);
+  return names;
+}
+
+// A call that would make a kernel read or write outside an image, as an Error naming the kernel.
+template <class... Args>
+void require(bool condition, const char* kernel, fmt::format_string<Args...> message, Args&&... args) {
+  requireArgument(condition, "dnaslam", kernel, message, std::forward<Args>(args)...);
+}
+
+bool sameSize(uint2 a, uint2 b) { return a.x == b.x && a.y == b.y; }
+
+DnaLevelViews levelViews(const dnaslam::LevelImages& level) {
+  return {deviceView(level.intensity), deviceView(level.depth), deviceView(level.gradient)};
+}
+
+class CudaDnaSlamKernels final : public dnaslam::Kernels {
+ public:
+  CudaDnaSlamKernels(int device, const DnaKernelTable& table, const DnaSlamOptions& options)
+      : context_(std::make_shared<Context>(device)), table_(table), reduction_(options.reduction) {
+    const rt::DeviceProperties& p = context_->properties();
+    try {
+      rt::checkLaunch(table.probe(), fmt::format("loading the kernels on device {} ({})", device, describeDevice(p)));
+    } catch (const Error& e) {
+      throw Error(fmt::format("backend 'cuda': {}; this build is for sm_{}: reconfigure with "
+                              "-DCMAKE_CUDA_ARCHITECTURES={}{}",
+                              e.what(), compiledArchitectures(), p.major, p.minor));
+    }
+    device_ = std::make_unique<CudaDevice>(context_, kernelNames(), table.variant);
+    context_->makeCurrent();
+    size_t cubBytes = 0;
+    rt::checkLaunch(table.cubTempBytes(cubBytes), "sizing cub's scratch");
+    partials_ = DeviceMemory(context_, sizeof(double) * kDnaMaxReduceBlocks * DNA_NORMAL_TERMS, "reductions");
+    ticket_ = DeviceMemory(context_, sizeof(unsigned), "reductions");
+    totals_ = DeviceMemory(context_, sizeof(double) * DNA_NORMAL_TERMS, "reductions");
+    cubTemp_ = DeviceMemory(context_, cubBytes, "reductions (cub)");
+    thrustArena_ = DeviceMemory(context_, kDnaThrustArenaBytes, "reductions (thrust)");
+    totalsHost_ = PinnedMemory(context_, sizeof(double) * DNA_NORMAL_TERMS, "reductions");
+    scratch_ = {partials_.as<double>(), ticket_.as<unsigned>(), totals_.as<double>(), cubTemp_.get(), cubBytes,
+                thrustArena_.get(), nullptr, 0};
+    rt::fillBytes(ticket_.get(), 0, sizeof(unsigned), context_->stream(), "reductions");
+    context_->synchronize("setting up the cuda backend for dnaslam");
+  }
+
+  Device& device() override { return *device_; }
+
+  void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
+                  const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
+    const uint2 size = intensity.size();
+    require(sameSize(depth.size(), size) && sameSize(depthMm.size(), size), "preprocess",
+            "intensity {}, depth {} and depthMm {} must be one size", sizeText(size), sizeText(depth.size()),
+            sizeText(depthMm.size()));
+    require(sameSize(rgb.size(), {3 * size.x, size.y}), "preprocess",
+            "rgb is {}: three bytes a pixel of the {} image take {}", sizeText(rgb.size()), sizeText(size),
+            sizeText({3 * size.x, size.y}));
+    launch("preprocess", table_.preprocess, deviceView(intensity), deviceView(depth), devicePointer(rgb),
+           devicePointer(depthMm), minDepth, maxDepth);
+  }
+
+  void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut, const DeviceImage<float>& intensityIn,
+               const DeviceImage<float>& depthIn) override {
+    const uint2 out = intensityOut.size(), in = intensityIn.size();
+    require(sameSize(depthOut.size(), out) && sameSize(depthIn.size(), in), "pyramid",
+            "the intensity and depth images of a level must be one size ({} and {} out, {} and {} in)", sizeText(out),
+            sizeText(depthOut.size()), sizeText(in), sizeText(depthIn.size()));
+    require(fitsIn({2 * out.x, 2 * out.y}, in), "pyramid", "a {} level needs a finer one of at least {}, not {}",
+            sizeText(out), sizeText({2 * out.x, 2 * out.y}), sizeText(in));
+    launch("pyramid", table_.pyramid, deviceView(intensityOut), deviceView(depthOut), deviceView(intensityIn),
+           deviceView(depthIn));
+  }
+
+  void gradients(DeviceImage<float4>& gradient, const DeviceImage<float>& intensity,
+                 const DeviceImage<float>& depth) override {
+    require(sameSize(intensity.size(), gradient.size()) && sameSize(depth.size(), gradient.size()), "gradients",
+            "gradient {}, intensity {} and depth {} must be one size", sizeText(gradient.size()),
+            sizeText(intensity.size()), sizeText(depth.size()));
+    launch("gradients", table_.gradients, deviceView(gradient), deviceView(intensity), deviceView(depth));
+  }
+
+  void residuals(DeviceImage<float4>& residual, DeviceImage<Jacobian>& jacobian,
+                 const dnaslam::LevelImages& reference, const dnaslam::LevelImages& current,
+                 const dnaslam::DnaCamera& camera, const dnaslam::DnaWarp& warp,
+                 const dnaslam::DnaUncertainty& uncertainty) override {
+    const uint2 size = residual.size();
+    bool same = sameSize(jacobian.size(), size);
+    for (const dnaslam::LevelImages* level : {&reference, &current})
+      same = same && sameSize(level->intensity.size(), size) && sameSize(level->depth.size(), size) &&
+             sameSize(level->gradient.size(), size);
+    require(same, "residuals", "the residual, Jacobian and both levels' images must all be {}", sizeText(size));
+    // The bilinear lookup reads a 2x2 block (math.h's dna_residualPixel).
+    require(isEmpty(size) || (size.x >= 2 && size.y >= 2), "residuals", "a {} image has no 2x2 block to look up",
+            sizeText(size));
+    launch("residuals", table_.residuals, deviceView(residual), deviceView(jacobian), levelViews(reference),
+           levelViews(current), camera, warp, uncertainty);
+  }
+
+  void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
+               const dnaslam::DnaWhitening& whitening) override {
+    require(sameSize(weight.size(), residual.size()), "weights", "weight {} and residual {} must be one size",
+            sizeText(weight.size()), sizeText(residual.size()));
+    launch("weights", table_.weights, deviceView(weight), deviceView(residual), whitening);
+  }
+
+  ScaleSums scale(const DeviceImage<float4>& residual, const dnaslam::DnaWhitening& whitening) override {
+    ScaleSums sums{};
+    if (residual.count() == 0) return sums;
+    prepareReduction("scale", residual.count(), sums.size());
+    rt::checkLaunch(table_.scale(context_->stream(), reduction_, deviceView(residual), whitening, scratch_,
+                                 totalsHost_.as<double>()),
+                    "scale");
+    return totalsAfterSync("scale", sums);
+  }
+
+  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<Jacobian>& jacobian,
+                                  const DeviceImage<float>& weight, const dnaslam::DnaWhitening& whitening) override {
+    require(sameSize(jacobian.size(), residual.size()) && sameSize(weight.size(), residual.size()), "normalEquations",
+            "residual {}, Jacobian {} and weight {} must be one size", sizeText(residual.size()),
+            sizeText(jacobian.size()), sizeText(weight.size()));
+    NormalEquations sums{};
+    if (residual.count() == 0) return sums;
+    prepareReduction("normalEquations", residual.count(), sums.size());
+    rt::checkLaunch(table_.normalEquations(context_->stream(), reduction_, deviceView(residual), deviceView(jacobian),
+                                           deviceView(weight), whitening, scratch_, totalsHost_.as<double>()),
+                    "normalEquations");
+    return totalsAfterSync("normalEquations", sums);
+  }
+
+ private:
+  template <class Launch, class... Args>
+  void launch(const char* kernel, Launch function, Args&&... args) {
+    context_->makeCurrent();
+    rt::checkLaunch(function(context_->stream(), std::forward<Args>(args)...), kernel);
+  }
+
+  // The kernels index pixels (and thrust_by_key the pixels' values) in 32 bits; thrust_by_key's
+  // expansion must hold values x pixels floats.
+  void prepareReduction(const char* kernel, size_t pixels, size_t values) {
+    requireArgument(pixels * DNA_NORMAL_TERMS <= 0xffffffffu, "cuda", kernel,
+                    "{} pixels (the reductions index {} values a pixel in 32 bits)", pixels, DNA_NORMAL_TERMS);
+    context_->makeCurrent();
+    if (reduction_ == DnaReduction::thrustByKey && scratch_.expansionFloats < pixels * values) {
+      // Sized for the normal equations, so that the scale's calls on the same image reuse it.
+      const size_t floats = pixels * DNA_NORMAL_TERMS;
+      expansion_ = DeviceMemory(context_, sizeof(float) * floats, "reductions (thrust_by_key)");
+      scratch_.expansion = expansion_.as<float>();
+      scratch_.expansionFloats = floats;
+    }
+  }
+
+  template <size_t N>
+  std::array<double, N> totalsAfterSync(const char* kernel, std::array<double, N>& sums) {
+    context_->synchronize(kernel);
+    std::memcpy(sums.data(), totalsHost_.get(), sizeof sums);
+    return sums;
+  }
+
+  std::shared_ptr<const Context> context_;
+  const DnaKernelTable& table_;
+  DnaReduction reduction_;
+  std::unique_ptr<CudaDevice> device_;
+  DeviceMemory partials_, ticket_, totals_, cubTemp_, thrustArena_, expansion_;
+  PinnedMemory totalsHost_;
+  DnaReduceScratch scratch_{};
+};
+
+}  // namespace
+
+std::unique_ptr<dnaslam::Kernels> makeDnaSlamKernels(const DnaSlamOptions& options) {
+  const int device = selectDevice(options.device);
+  return std::make_unique<CudaDnaSlamKernels>(
+      device, options.fusedMultiplyAdd ? fusedDnaSlamKernels() : exactDnaSlamKernels(), options);
+}
+
+std::unique_ptr<dnaslam::Kernels> makeDnaSlamKernels(const ParamSet& params) {
+  DnaSlamOptions options;
+  if (params.has("device")) options.device = params.text("device");
+  if (params.has("cuda.fmad")) options.fusedMultiplyAdd = params.boolean("cuda.fmad");
+  if (params.has("cuda.reduction")) {
+    const std::string& chosen = params.choice("cuda.reduction");  // ParamSet has refused any other
+    for (size_t i = 0; i < std::size(kDnaReductionNames); ++i)
+      if (chosen == kDnaReductionNames[i]) options.reduction = DnaReduction(i);
+  }
+  return makeDnaSlamKernels(options);
+}
+
+}  // namespace slamperf::cuda

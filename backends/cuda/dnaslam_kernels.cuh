@@ -1,0 +1,409 @@
+// The DNA-SLAM kernels in CUDA: each __global__ finds its pixel and calls kernels/dnaslam/math.h's
+// function for it, as the CPU loops do; nothing of the math is restated here. The two reductions
+// (scale, normalEquations) come in the methods of DnaReduction (cuda/dnaslam.h says what each is).
+// Included by dnaslam_kernels_exact.cu and dnaslam_kernels_fused.cu, which set
+// SLAMPERF_CUDA_VARIANT (the namespace) and SLAMPERF_CUDA_VARIANT_NAME.
+#include <cub/block/block_reduce.cuh>
+#include <cub/device/device_reduce.cuh>
+#include <cuda_runtime.h>
+#include <thrust/iterator/counting_iterator.h>
+#include <thrust/iterator/discard_iterator.h>
+#include <thrust/iterator/transform_iterator.h>
+#include <thrust/reduce.h>
+#include <thrust/system/cuda/execution_policy.h>
+#include <thrust/system_error.h>
+#include <thrust/transform_reduce.h>
+
+#include <cstring>
+#include <new>
+
+#include "cuda/dnaslam_launch.h"
+#include "cuda/launcher.cuh"
+#include "cuda/reduce.cuh"
+#include "dnaslam/math.h"
+
+namespace slamperf::cuda::SLAMPERF_CUDA_VARIANT {
+namespace {
+
+using namespace slamperf::dnaslam;  // NOLINT: math.h's dna_ functions and structs
+
+// Image kernels: one thread per pixel, warps along x so that rows are read and written coalesced.
+const dim3 kImageBlock(32, 8);
+constexpr int kReduceWarps = kDnaReduceThreads / 32;
+
+// A Jacobian is 48 bytes and images are 256-byte aligned (cudaMalloc): move it as three float4.
+static_assert(sizeof(DnaJacobian) == 48, "a Jacobian is moved as three float4");
+__host__ __device__ __forceinline__ DnaJacobian loadJacobian(const DnaJacobian* src) {
+  const float4* s = reinterpret_cast<const float4*>(src);
+  const float4 part[3] = {s[0], s[1], s[2]};
+  DnaJacobian J;
+  memcpy(&J, part, sizeof J);
+  return J;
+}
+__device__ __forceinline__ void storeJacobian(DnaJacobian* dst, const DnaJacobian& J) {
+  float4 part[3];
+  memcpy(part, &J, sizeof J);
+  float4* d = reinterpret_cast<float4*>(dst);
+  d[0] = part[0];
+  d[1] = part[1];
+  d[2] = part[2];
+}
+
+// ---- per-pixel kernels ------------------------------------------------------------------------------
+
+__global__ void preprocessKernel(ImageView<float> intensity, ImageView<float> depth, const uint8_t* rgb,
+                                 const uint16_t* depthMm, float minDepth, float maxDepth) {
+  unsigned x, y;
+  if (!pixel(intensity.size, x, y)) return;
+  const int i = int(x + intensity.size.x * y);
+  intensity.data[i] = dna_intensity(rgb, i);
+  depth.data[i] = dna_depthMetres(depthMm, i, minDepth, maxDepth);
+}
+
+__global__ void pyramidKernel(ImageView<float> intensityOut, ImageView<float> depthOut,
+                              ImageView<const float> intensityIn, ImageView<const float> depthIn) {
+  unsigned x, y;
+  if (!pixel(intensityOut.size, x, y)) return;
+  intensityOut(x, y) = dna_downsampleIntensity(intensityIn.data, int(intensityIn.size.x), int(x), int(y));
+  depthOut(x, y) = dna_downsampleDepth(depthIn.data, int(depthIn.size.x), int(x), int(y));
+}
+
+__global__ void gradientsKernel(ImageView<float4> gradient, ImageView<const float> intensity,
+                                ImageView<const float> depth) {
+  unsigned x, y;
+  if (pixel(gradient.size, x, y))
+    gradient(x, y) = dna_gradientPixel(intensity.data, depth.data, int(gradient.size.x), int(gradient.size.y),
+                                       int(x), int(y));
+}
+
+__global__ void residualsKernel(ImageView<float4> residual, ImageView<DnaJacobian> jacobian, DnaLevelViews ref,
+                                DnaLevelViews cur, DnaCamera k, DnaWarp T, DnaUncertainty u) {
+  unsigned x, y;
+  if (!pixel(residual.size, x, y)) return;
+  DnaJacobian J;
+  residual(x, y) = dna_residualPixel(ref.intensity.data, ref.depth.data, ref.gradient.data, cur.intensity.data,
+                                     cur.depth.data, cur.gradient.data, int(residual.size.x), int(residual.size.y),
+                                     int(x), int(y), k, T, u, &J);
+  storeJacobian(&jacobian(x, y), J);
+}
+
+__global__ void weightsKernel(ImageView<float> weight, ImageView<const float4> residual, DnaWhitening m) {
+  unsigned x, y;
+  if (pixel(weight.size, x, y)) weight(x, y) = dna_weightPixel(residual(x, y), m);
+}
+
+// ---- the reductions' terms ----------------------------------------------------------------------------
+// A Terms type gives pixel i's N float terms (host and device: thrust's functors are both).
+
+struct ScaleTerms {
+  static constexpr int N = 4;
+  const float4* residual;
+  DnaWhitening m;
+  __host__ __device__ __forceinline__ void operator()(unsigned i, float (&t)[N]) const {
+    const float4 s = dna_scaleTerms(residual[i], m);
+    t[0] = s.x, t[1] = s.y, t[2] = s.z, t[3] = s.w;
+  }
+};
+
+struct NormalTerms {
+  static constexpr int N = DNA_NORMAL_TERMS;
+  const float4* residual;
+  const DnaJacobian* jacobian;
+  const float* weight;
+  DnaWhitening m;
+  __host__ __device__ __forceinline__ void operator()(unsigned i, float (&t)[N]) const {
+    dna_normalTerms(residual[i], loadJacobian(&jacobian[i]), weight[i], m, t);
+  }
+};
+
+// This thread's grid stride of pixels, summed in double.
+template <class Terms>
+__device__ __forceinline__ void accumulate(const Terms& terms, unsigned pixels, double (&sums)[Terms::N]) {
+#pragma unroll
+  for (int k = 0; k < Terms::N; ++k) sums[k] = 0;
+  accumulateGridStride(pixels, sums, [&](double (&s)[Terms::N], unsigned i) {
+    float t[Terms::N];
+    terms(i, t);
+#pragma unroll
+    for (int k = 0; k < Terms::N; ++k) s[k] += double(t[k]);
+  });
+}
+
+// ---- atomic: every pixel adds each of its terms to the totals -----------------------------------------
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads) atomicKernel(Terms terms, unsigned pixels, double* totals) {
+  const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= pixels) return;
+  float t[Terms::N];
+  terms(i, t);
+#pragma unroll
+  for (int k = 0; k < Terms::N; ++k) atomicAdd(&totals[k], double(t[k]));
+}
+
+// ---- shuffle: a block's sums by warp shuffles (reduce.cuh), one atomic per block per value --------
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads) shuffleKernel(Terms terms, unsigned pixels, double* totals) {
+  double sums[Terms::N];
+  accumulate(terms, pixels, sums);
+  __shared__ double warpTotals[kReduceWarps][Terms::N];
+  const double total = blockReduce(sums, warpTotals);
+  if (threadIdx.x < Terms::N) atomicAdd(&totals[threadIdx.x], total);  // warp 0's lane k holds total k
+}
+
+// ---- grid: the same block sums, the partials added in block order by the last block -----------------
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads)
+    gridKernel(Terms terms, unsigned pixels, double* partials, unsigned* ticket, double* totals) {
+  double sums[Terms::N];
+  accumulate(terms, pixels, sums);
+  __shared__ double result[Terms::N];
+  if (gridReduce<kReduceWarps>(sums, partials, ticket, result) && threadIdx.x < Terms::N)
+    totals[threadIdx.x] = result[threadIdx.x];
+}
+
+// ---- the struct of values that thrust and cub reduce ------------------------------------------------
+
+template <int N>
+struct Sums {
+  double v[N];
+};
+template <int N>
+struct AddSums {
+  __host__ __device__ __forceinline__ Sums<N> operator()(const Sums<N>& a, const Sums<N>& b) const {
+    Sums<N> r;
+#pragma unroll
+    for (int k = 0; k < N; ++k) r.v[k] = a.v[k] + b.v[k];
+    return r;
+  }
+};
+template <int N>
+Sums<N> zeroSums() {
+  Sums<N> z;
+  for (int k = 0; k < N; ++k) z.v[k] = 0;
+  return z;
+}
+
+// ---- cub: cub::BlockReduce in the kernel, cub::DeviceReduce over the block partials -------------------
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads) cubBlockKernel(Terms terms, unsigned pixels,
+                                                                     Sums<Terms::N>* partials) {
+  using BlockReduce = cub::BlockReduce<Sums<Terms::N>, kDnaReduceThreads>;
+  __shared__ typename BlockReduce::TempStorage storage;
+  Sums<Terms::N> mine;
+  accumulate(terms, pixels, mine.v);
+  const Sums<Terms::N> total = BlockReduce(storage).Reduce(mine, AddSums<Terms::N>());
+  if (threadIdx.x == 0) partials[blockIdx.x] = total;  // thread 0 holds the block's total
+}
+
+// ---- thrust_by_key: the (value x pixel) expansion -----------------------------------------------------
+
+// expansion[k * pixels + i] = pixel i's term k: each value's terms contiguous, one key run per value.
+template <class Terms>
+__global__ void expandKernel(Terms terms, unsigned pixels, float* expansion) {
+  const unsigned i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= pixels) return;
+  float t[Terms::N];
+  terms(i, t);
+#pragma unroll
+  for (int k = 0; k < Terms::N; ++k) expansion[size_t(k) * pixels + i] = t[k];
+}
+
+// Element e of the expansion is a term of value e / pixels.
+struct ValueOf {
+  unsigned pixels;
+  __host__ __device__ unsigned operator()(unsigned e) const { return e / pixels; }
+};
+struct ToDouble {
+  __host__ __device__ double operator()(float v) const { return double(v); }
+};
+
+// Pixel i's terms as a Sums (thrust::transform_reduce's transform).
+template <class Terms>
+struct PixelSums {
+  Terms terms;
+  __host__ __device__ Sums<Terms::N> operator()(unsigned i) const {
+    float t[Terms::N];
+    terms(i, t);
+    Sums<Terms::N> s;
+#pragma unroll
+    for (int k = 0; k < Terms::N; ++k) s.v[k] = double(t[k]);
+    return s;
+  }
+};
+
+// thrust's temporary storage from the arena allocated once (a bump allocator, one per call), so that
+// thrust costs no cudaMalloc per call; a request the arena cannot hold gets its own.
+class ArenaAllocator {
+ public:
+  using value_type = char;
+  ArenaAllocator(void* arena, size_t bytes) : arena_(static_cast<char*>(arena)), bytes_(bytes) {}
+  char* allocate(std::ptrdiff_t n) {
+    const size_t start = (used_ + 255) & ~size_t(255);
+    if (start + size_t(n) <= bytes_) {
+      used_ = start + size_t(n);
+      return arena_ + start;
+    }
+    void* own = nullptr;
+    if (cudaMalloc(&own, size_t(n)) != cudaSuccess) throw std::bad_alloc();
+    return static_cast<char*>(own);
+  }
+  void deallocate(char* p, size_t) {
+    if (p < arena_ || p >= arena_ + bytes_) cudaFree(p);
+  }
+
+ private:
+  char* arena_;
+  size_t bytes_;
+  size_t used_ = 0;
+};
+
+// ---- one reduction, by method -----------------------------------------------------------------------
+
+unsigned reduceBlocks(unsigned pixels) {
+  const unsigned perBlock = kDnaReduceThreads * kDnaPixelsPerThread;
+  const unsigned blocks = (pixels + perBlock - 1) / perBlock;
+  return blocks < 1 ? 1 : (blocks > unsigned(kDnaMaxReduceBlocks) ? unsigned(kDnaMaxReduceBlocks) : blocks);
+}
+
+template <class Terms>
+DnaLaunchResult reduceBy(rt::Stream s, DnaReduction method, const Terms& terms, unsigned pixels,
+                         const DnaReduceScratch& scratch, double* hostTotals) {
+  constexpr int N = Terms::N;
+  const cudaStream_t st = stream(s);
+  const size_t totalBytes = sizeof(double) * N;
+  try {
+    switch (method) {
+      case DnaReduction::atomic:
+        if (const cudaError_t e = cudaMemsetAsync(scratch.totals, 0, totalBytes, st)) return int(e);
+        atomicKernel<<<(pixels + kDnaReduceThreads - 1) / kDnaReduceThreads, kDnaReduceThreads, 0, st>>>(
+            terms, pixels, scratch.totals);
+        break;
+      case DnaReduction::shuffle:
+        if (const cudaError_t e = cudaMemsetAsync(scratch.totals, 0, totalBytes, st)) return int(e);
+        shuffleKernel<<<reduceBlocks(pixels), kDnaReduceThreads, 0, st>>>(terms, pixels, scratch.totals);
+        break;
+      case DnaReduction::grid:
+        gridKernel<<<reduceBlocks(pixels), kDnaReduceThreads, 0, st>>>(terms, pixels, scratch.partials,
+                                                                       scratch.ticket, scratch.totals);
+        break;
+      case DnaReduction::cub: {
+        const unsigned blocks = reduceBlocks(pixels);
+        auto* partials = reinterpret_cast<Sums<N>*>(scratch.partials);
+        cubBlockKernel<<<blocks, kDnaReduceThreads, 0, st>>>(terms, pixels, partials);
+        if (const int e = launched()) return e;
+        size_t bytes = scratch.cubTempBytes;
+        if (const cudaError_t e =
+                cub::DeviceReduce::Reduce(scratch.cubTemp, bytes, partials, reinterpret_cast<Sums<N>*>(scratch.totals),
+                                          int(blocks), AddSums<N>(), zeroSums<N>(), st))
+          return int(e);
+        break;
+      }
+      case DnaReduction::thrust: {
+        ArenaAllocator arena(scratch.thrustArena, kDnaThrustArenaBytes);
+        const Sums<N> total =
+            thrust::transform_reduce(thrust::cuda::par(arena).on(st), thrust::counting_iterator<unsigned>(0),
+                                     thrust::counting_iterator<unsigned>(pixels), PixelSums<Terms>{terms},
+                                     zeroSums<N>(), AddSums<N>());
+        std::memcpy(hostTotals, total.v, totalBytes);  // transform_reduce returned it to the host
+        return launched();
+      }
+      case DnaReduction::thrustByKey: {
+        expandKernel<<<(pixels + kDnaReduceThreads - 1) / kDnaReduceThreads, kDnaReduceThreads, 0, st>>>(
+            terms, pixels, scratch.expansion);
+        if (const int e = launched()) return e;
+        ArenaAllocator arena(scratch.thrustArena, kDnaThrustArenaBytes);
+        const auto keys = thrust::make_transform_iterator(thrust::counting_iterator<unsigned>(0), ValueOf{pixels});
+        const auto values = thrust::make_transform_iterator(scratch.expansion, ToDouble{});
+        thrust::reduce_by_key(thrust::cuda::par(arena).on(st), keys, keys + size_t(N) * pixels, values,
+                              thrust::make_discard_iterator(), scratch.totals);
+        break;
+      }
+    }
+  } catch (const thrust::system_error& e) {
+    return e.code().value() ? e.code().value() : int(cudaErrorUnknown);
+  } catch (const std::bad_alloc&) {
+    return int(cudaErrorMemoryAllocation);
+  }
+  if (const int e = launched()) return e;
+  return int(cudaMemcpyAsync(hostTotals, scratch.totals, totalBytes, cudaMemcpyDeviceToHost, st));
+}
+
+// ---- launch functions ---------------------------------------------------------------------------------
+
+DnaLaunchResult probe() {
+  cudaFuncAttributes attributes;
+  return int(cudaFuncGetAttributes(&attributes, residualsKernel));
+}
+
+DnaLaunchResult cubTempBytes(size_t& bytes) {
+  size_t normal = 0, scale = 0;
+  auto* none30 = static_cast<Sums<DNA_NORMAL_TERMS>*>(nullptr);
+  auto* none4 = static_cast<Sums<4>*>(nullptr);
+  if (const cudaError_t e = cub::DeviceReduce::Reduce(nullptr, normal, none30, none30, kDnaMaxReduceBlocks,
+                                                      AddSums<DNA_NORMAL_TERMS>(), zeroSums<DNA_NORMAL_TERMS>()))
+    return int(e);
+  if (const cudaError_t e =
+          cub::DeviceReduce::Reduce(nullptr, scale, none4, none4, kDnaMaxReduceBlocks, AddSums<4>(), zeroSums<4>()))
+    return int(e);
+  bytes = normal > scale ? normal : scale;
+  return 0;
+}
+
+DnaLaunchResult launchPreprocess(rt::Stream s, ImageView<float> intensity, ImageView<float> depth, const uint8_t* rgb,
+                                 const uint16_t* depthMm, float minDepth, float maxDepth) {
+  return launchOverImage(s, intensity.size, kImageBlock, preprocessKernel, intensity, depth, rgb, depthMm, minDepth,
+                         maxDepth);
+}
+
+DnaLaunchResult launchPyramid(rt::Stream s, ImageView<float> intensityOut, ImageView<float> depthOut,
+                              ImageView<const float> intensityIn, ImageView<const float> depthIn) {
+  return launchOverImage(s, intensityOut.size, kImageBlock, pyramidKernel, intensityOut, depthOut, intensityIn,
+                         depthIn);
+}
+
+DnaLaunchResult launchGradients(rt::Stream s, ImageView<float4> gradient, ImageView<const float> intensity,
+                                ImageView<const float> depth) {
+  return launchOverImage(s, gradient.size, kImageBlock, gradientsKernel, gradient, intensity, depth);
+}
+
+DnaLaunchResult launchResiduals(rt::Stream s, ImageView<float4> residual, ImageView<DnaJacobian> jacobian,
+                                const DnaLevelViews& reference, const DnaLevelViews& current, const DnaCamera& camera,
+                                const DnaWarp& warp, const DnaUncertainty& uncertainty) {
+  return launchOverImage(s, residual.size, kImageBlock, residualsKernel, residual, jacobian, reference, current,
+                         camera, warp, uncertainty);
+}
+
+DnaLaunchResult launchWeights(rt::Stream s, ImageView<float> weight, ImageView<const float4> residual,
+                              const DnaWhitening& whitening) {
+  return launchOverImage(s, weight.size, kImageBlock, weightsKernel, weight, residual, whitening);
+}
+
+DnaLaunchResult launchScale(rt::Stream s, DnaReduction method, ImageView<const float4> residual,
+                            const DnaWhitening& whitening, const DnaReduceScratch& scratch, double* hostTotals) {
+  return reduceBy(s, method, ScaleTerms{residual.data, whitening}, residual.size.x * residual.size.y, scratch,
+                  hostTotals);
+}
+
+DnaLaunchResult launchNormalEquations(rt::Stream s, DnaReduction method, ImageView<const float4> residual,
+                                      ImageView<const DnaJacobian> jacobian, ImageView<const float> weight,
+                                      const DnaWhitening& whitening, const DnaReduceScratch& scratch,
+                                      double* hostTotals) {
+  return reduceBy(s, method, NormalTerms{residual.data, jacobian.data, weight.data, whitening},
+                  residual.size.x * residual.size.y, scratch, hostTotals);
+}
+
+}  // namespace
+
+const DnaKernelTable& dnaslamTable() {
+  static const DnaKernelTable t = {
+      SLAMPERF_CUDA_VARIANT_NAME, probe,          cubTempBytes, launchPreprocess, launchPyramid, launchGradients,
+      launchResiduals,            launchWeights, launchScale,  launchNormalEquations,
+  };
+  return t;
+}
+
+}  // namespace slamperf::cuda::SLAMPERF_CUDA_VARIANT
