@@ -1,0 +1,357 @@
+// DNA-SLAM on the CUDA backend against the serial cpp backend, on fresh random inputs: every
+// per-pixel kernel gives cpp's bits (the exact build, -fmad=false), every reduction method
+// (cuda.reduction) gives cpp's sums within a stated tolerance and the deterministic ones the same
+// bits on every run, the calls that would reach outside an image are errors, and the pipeline on
+// the synthetic room tracks as cpp does. Without a CUDA device every test that needs one skips,
+// saying why ("no CUDA device: ...").
+#include <gtest/gtest.h>
+
+#ifdef SLAMPERF_HAVE_CUDA
+
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <iterator>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/checks.h"
+#include "cpp/dnaslam.h"
+#include "cuda/dnaslam.h"
+#include "cuda/kfusion.h"
+#include "datasets/dataset.h"
+#include "dnaslam/kernels.h"
+#include "dnaslam/math.h"
+#include "dnaslam/params.h"
+#include "dnaslam/pipeline.h"
+#include "dnaslam_test_inputs.h"
+#include "registry.h"
+#include "testing/device_buffers.h"
+
+namespace slamperf::dnaslam {
+namespace {
+
+using namespace slamperf::dnaslamtest;  // NOLINT: the generators are the tests' vocabulary
+using cuda::DnaReduction;
+using testkit::kBackendPoison;
+using testkit::kReferencePoison;
+using testkit::poisoned;
+using testkit::uploaded;
+
+#define SKIP_WITHOUT_CUDA_DEVICE()                                  \
+  do {                                                              \
+    const BackendStatus cudaStatus_ = cuda::status();               \
+    if (!cudaStatus_.available) GTEST_SKIP() << cudaStatus_.detail; \
+  } while (0)
+
+std::unique_ptr<Kernels> cudaKernels(DnaReduction reduction = cuda::DnaSlamOptions{}.reduction, bool fused = false) {
+  return cuda::makeDnaSlamKernels({"", fused, reduction});
+}
+
+std::vector<DnaReduction> everyReduction() {
+  std::vector<DnaReduction> all;
+  for (size_t i = 0; i < std::size(cuda::kDnaReductionNames); ++i) all.push_back(DnaReduction(i));
+  return all;
+}
+
+const char* nameOf(DnaReduction r) { return cuda::kDnaReductionNames[int(r)]; }
+
+// ---- parameters (no device needed) -------------------------------------------------------------------
+
+// The registry declares cuda.reduction without CUDA's headers, so it restates the methods' names:
+// they must be the enum's, in order, with DnaSlamOptions' default as the default.
+TEST(DnaSlamCudaParams, ReductionChoicesAreTheEnumsWithTheOptionsDefault) {
+  const ParamSet params(backendParamSpecs("dnaslam"));
+  const auto spec = std::find_if(params.specs().begin(), params.specs().end(),
+                                 [](const ParamSpec& s) { return s.name == "cuda.reduction"; });
+  ASSERT_NE(spec, params.specs().end());
+  EXPECT_EQ(spec->choices,
+            std::vector<std::string>(std::begin(cuda::kDnaReductionNames), std::end(cuda::kDnaReductionNames)));
+  EXPECT_EQ(params.choice("cuda.reduction"), nameOf(cuda::DnaSlamOptions{}.reduction));
+  EXPECT_EQ(params.choice("cuda.reduction"), "shuffle");
+}
+
+TEST(DnaSlamCudaParams, WithoutADeviceTheRegistrySaysWhy) {
+  const BackendStatus s = cuda::status();
+  if (s.available) GTEST_SKIP() << "there is a CUDA device: " << s.detail;
+  std::string why;
+  EXPECT_FALSE(canRun("dnaslam", "cuda", &why));
+  EXPECT_NE(why.find("no CUDA device"), std::string::npos) << why;
+}
+
+// ---- inputs --------------------------------------------------------------------------------------------
+
+// A frame pair, uploaded to one backend, and the kernels' outputs there (each poisoned first).
+struct Outputs {
+  DeviceImage<float> refIntensity, refDepth, intensity, depth, weight;
+  DeviceImage<float4> refGradient, gradient, residual;
+  DeviceImage<Jacobian> jacobian;
+};
+
+constexpr DnaUncertainty kUncertainty{0.0005f, 0.001f, 1.0f, 1};
+
+// gradients, residuals and weights of the frame pair on `k`; poison marks what the kernels must write.
+Outputs runKernels(Kernels& k, const RandomFrame& reference, const RandomFrame& current, const DnaWarp& warp,
+               const DnaUncertainty& uncertainty, const DnaWhitening& whitening, uint8_t poison) {
+  const uint2 size = reference.size;
+  Outputs r;
+  r.refIntensity = uploaded(k, reference.intensity, size);
+  r.refDepth = uploaded(k, reference.depth, size);
+  r.intensity = uploaded(k, current.intensity, size);
+  r.depth = uploaded(k, current.depth, size);
+  r.refGradient = poisoned<float4>(k, size, poison);
+  r.gradient = poisoned<float4>(k, size, poison);
+  k.gradients(r.refGradient, r.refIntensity, r.refDepth);
+  k.gradients(r.gradient, r.intensity, r.depth);
+  r.residual = poisoned<float4>(k, size, poison);
+  r.jacobian = poisoned<Jacobian>(k, size, poison);
+  k.residuals(r.residual, r.jacobian, {r.refIntensity, r.refDepth, r.refGradient}, {r.intensity, r.depth, r.gradient},
+              cameraFor(size), warp, uncertainty);
+  r.weight = poisoned<float>(k, size, poison);
+  k.weights(r.weight, r.residual, whitening);
+  return r;
+}
+
+const DnaWhitening kWhitening = whiteningOf({2e-3, 1e-4, 0.5}, 5);
+
+class DnaSlamCuda : public ::testing::Test {
+ protected:
+  void SetUp() override { rng_.seed(seed_); }
+  void TearDown() override { reportSeedOnFailure(seed_); }
+  uint64_t seed_ = testSeed();
+  Rng rng_;
+};
+
+// ---- per-pixel kernels: cpp's bits ---------------------------------------------------------------------
+
+TEST_F(DnaSlamCuda, PreprocessAndPyramidGiveCppsBits) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto cuda = cudaKernels();
+  const auto cpp = makeCppKernels();
+  for (const uint2 size : {uint2{83, 61}, uint2{640, 480}}) {
+    SCOPED_TRACE(sizeText(size));
+    std::vector<uint8_t> rgb(3 * size_t(size.x) * size.y);
+    std::vector<uint16_t> mm(size_t(size.x) * size.y);
+    for (uint8_t& c : rgb) c = uint8_t(uniform(rng_, 0, 256));
+    for (uint16_t& d : mm) d = uint16_t(uniform(rng_, 0, 10000));  // some outside [0.3, 6] m
+    mm[0] = 0;
+    const uint2 half{size.x / 2, size.y / 2};
+    std::vector<float> out[2][4];  // [backend][intensity, depth, coarser intensity, coarser depth]
+    Kernels* both[2] = {cpp.get(), cuda.get()};
+    for (int b = 0; b < 2; ++b) {
+      Kernels& k = *both[b];
+      const uint8_t poison = b ? kBackendPoison : kReferencePoison;
+      DeviceImage<float> intensity = poisoned<float>(k, size, poison), depth = poisoned<float>(k, size, poison);
+      k.preprocess(intensity, depth, uploaded(k, rgb, {3 * size.x, size.y}), uploaded(k, mm, size), 0.3f, 6.0f);
+      DeviceImage<float> coarseI = poisoned<float>(k, half, poison), coarseZ = poisoned<float>(k, half, poison);
+      k.pyramid(coarseI, coarseZ, intensity, depth);
+      out[b][0] = intensity.download(), out[b][1] = depth.download();
+      out[b][2] = coarseI.download(), out[b][3] = coarseZ.download();
+    }
+    for (int i = 0; i < 4; ++i) EXPECT_TRUE(sameBits(out[0][i], out[1][i], i < 2 ? size.x : half.x)) << "image " << i;
+  }
+}
+
+TEST_F(DnaSlamCuda, GradientsResidualsAndWeightsGiveCppsBits) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto cuda = cudaKernels();
+  const auto cpp = makeCppKernels();
+  for (const uint2 size : {uint2{83, 61}, uint2{640, 480}})
+    for (int enabled : {1, 0})
+      for (float nu : {5.0f, 0.0f}) {
+        SCOPED_TRACE(fmt::format("{}, uncertainty {}, nu {}", sizeText(size), enabled, nu));
+        const RandomFrame reference = randomFrame(rng_, size), current = randomFrame(rng_, size);
+        const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+        DnaUncertainty u = kUncertainty;
+        u.enabled = enabled;
+        DnaWhitening m = kWhitening;
+        m.nu = nu;
+        const Outputs a = runKernels(*cpp, reference, current, warp, u, m, kReferencePoison);
+        const Outputs b = runKernels(*cuda, reference, current, warp, u, m, kBackendPoison);
+        EXPECT_TRUE(sameBits(a.refGradient.download(), b.refGradient.download(), size.x));
+        EXPECT_TRUE(sameBits(a.gradient.download(), b.gradient.download(), size.x));
+        EXPECT_TRUE(sameBits(a.residual.download(), b.residual.download(), size.x));
+        EXPECT_TRUE(sameBits(a.jacobian.download(), b.jacobian.download(), size.x));
+        EXPECT_TRUE(sameBits(a.weight.download(), b.weight.download(), size.x));
+      }
+}
+
+// ---- reductions: every method -----------------------------------------------------------------------
+//
+// Every method adds the same float terms (cpp's bits, above) in double, in its own order; a double
+// sum of L terms in any order is within about L eps sum|t| of the exact one (eps = 1.1e-16). cpp
+// adds rows in order (at most w + h terms in a chain: 2.4e-13 of sum|t| at 1200x1000); the
+// deterministic methods add short per-thread chains and then trees: together within 1e-12 of sum|t|.
+// The atomic methods may chain every pixel (1.3e-10 of sum|t| at 1.2 M pixels): within 1e-9.
+// Relative to sum|t|, not to the sum, because the normal equations' right-hand sides cancel.
+
+double toleranceOf(DnaReduction r) { return cuda::isDeterministic(r) ? 1e-12 : 1e-9; }
+
+template <size_t N>
+void expectNear(const std::array<double, N>& expected, const std::array<double, N>& actual,
+                const std::array<double, N>& magnitude, double tolerance) {
+  for (size_t k = 0; k < N; ++k)
+    EXPECT_NEAR(actual[k], expected[k], tolerance * magnitude[k]) << "sum " << k << " of " << N;
+}
+
+class DnaSlamCudaReduction : public ::testing::TestWithParam<DnaReduction> {
+ protected:
+  void SetUp() override { rng_.seed(seed_); }
+  void TearDown() override { reportSeedOnFailure(seed_); }
+  uint64_t seed_ = testSeed();
+  Rng rng_;
+};
+
+// 1200x1000: more pixels than 1024 blocks of 256 threads take at 4 each, so threads loop; 1x1 and
+// 33x7: fewer pixels than a block has threads.
+TEST_P(DnaSlamCudaReduction, ScaleAndNormalEquationsMatchCpp) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const DnaReduction method = GetParam();
+  const auto cuda = cudaKernels(method);
+  const auto cpp = makeCppKernels();
+  for (const uint2 size : {uint2{640, 480}, uint2{1200, 1000}, uint2{83, 61}, uint2{33, 7}, uint2{2, 2}}) {
+    SCOPED_TRACE(fmt::format("{} at {}", nameOf(method), sizeText(size)));
+    const RandomFrame reference = randomFrame(rng_, size), current = randomFrame(rng_, size);
+    const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+    const Outputs a = runKernels(*cpp, reference, current, warp, kUncertainty, kWhitening, kReferencePoison);
+    const Outputs b = runKernels(*cuda, reference, current, warp, kUncertainty, kWhitening, kBackendPoison);
+    // sum |t| of each value, from the terms of math.h.
+    const std::vector<float4> residual = a.residual.download();
+    const std::vector<DnaJacobian> jacobian = a.jacobian.download();
+    const std::vector<float> weight = a.weight.download();
+    for (const DnaWhitening& m : {kWhitening, whiteningOf({1, 0, 1}, 0)}) {
+      ScaleSums scaleMagnitude{};
+      for (const float4& r : residual) {
+        const float4 t = dna_scaleTerms(r, m);
+        scaleMagnitude[0] += std::fabs(t.x), scaleMagnitude[1] += std::fabs(t.y);
+        scaleMagnitude[2] += std::fabs(t.z), scaleMagnitude[3] += std::fabs(t.w);
+      }
+      const ScaleSums first = cuda->scale(b.residual, m), second = cuda->scale(b.residual, m);
+      expectNear(cpp->scale(a.residual, m), first, scaleMagnitude, toleranceOf(method));
+      if (cuda::isDeterministic(method)) EXPECT_EQ(std::memcmp(&first, &second, sizeof first), 0) << "scale, rerun";
+    }
+    NormalEquations magnitude{};
+    for (size_t i = 0; i < residual.size(); ++i) {
+      float terms[DNA_NORMAL_TERMS];
+      dna_normalTerms(residual[i], jacobian[i], weight[i], kWhitening, terms);
+      for (int k = 0; k < DNA_NORMAL_TERMS; ++k) magnitude[k] += std::fabs(terms[k]);
+    }
+    const NormalEquations first = cuda->normalEquations(b.residual, b.jacobian, b.weight, kWhitening);
+    const NormalEquations second = cuda->normalEquations(b.residual, b.jacobian, b.weight, kWhitening);
+    expectNear(cpp->normalEquations(a.residual, a.jacobian, a.weight, kWhitening), first, magnitude,
+               toleranceOf(method));
+    if (cuda::isDeterministic(method))
+      EXPECT_EQ(std::memcmp(&first, &second, sizeof first), 0) << "normal equations, rerun";
+    EXPECT_GT(first[DNA_NORMAL_VALID], 0) << "the random warp should keep some pixels";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, DnaSlamCudaReduction, ::testing::ValuesIn(everyReduction()),
+                         [](const auto& info) { return std::string(nameOf(info.param)); });
+
+// ---- checks ----------------------------------------------------------------------------------------------
+
+TEST_F(DnaSlamCuda, CallsThatWouldReachOutsideAnImageAreErrors) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels();
+  Device& d = k->device();
+  DeviceImage<float> a(d, {16, 16}), b(d, {16, 16}), small(d, {8, 8}), large(d, {32, 32}), one(d, {1, 1});
+  DeviceImage<float4> g(d, {16, 16}), g1(d, {1, 1}), r(d, {16, 16}), r1(d, {1, 1});
+  DeviceImage<Jacobian> J(d, {16, 16}), J1(d, {1, 1});
+  DeviceImage<uint8_t> rgb(d, {48, 16}), grey(d, {16, 16});
+  DeviceImage<uint16_t> mm(d, {16, 16});
+  auto expectError = [](const char* kernel, const std::function<void()>& call) {
+    SCOPED_TRACE(kernel);
+    try {
+      call();
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(kernel), std::string::npos) << e.what();
+    }
+  };
+  const DnaCamera camera = cameraFor({16, 16});
+  const DnaWarp warp = toWarp(Eigen::Isometry3d::Identity());
+  expectError("preprocess", [&] { k->preprocess(a, b, grey, mm, 0.1f, 8); });
+  expectError("preprocess", [&] { k->preprocess(large, large, rgb, mm, 0.1f, 8); });
+  expectError("pyramid", [&] { k->pyramid(a, b, small, small); });
+  expectError("pyramid", [&] { k->pyramid(small, a, a, a); });
+  expectError("gradients", [&] { k->gradients(g, a, small); });
+  expectError("residuals", [&] { k->residuals(r, J, {a, b, g}, {a, small, g}, camera, warp, kUncertainty); });
+  expectError("residuals", [&] { k->residuals(r1, J1, {one, one, g1}, {one, one, g1}, camera, warp, kUncertainty); });
+  expectError("weights", [&] { k->weights(small, r, kWhitening); });
+  expectError("normalEquations", [&] { k->normalEquations(r, J, small, kWhitening); });
+  // An image of another backend.
+  const auto cpp = makeCppKernels();
+  const DeviceImage<float> host(cpp->device(), {16, 16});
+  try {
+    k->gradients(g, host, b);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another backend"), std::string::npos) << e.what();
+  }
+  // What fits runs; an empty image sums to zeros.
+  k->preprocess(a, b, rgb, mm, 0.1f, 8);
+  k->pyramid(small, small, a, b);
+  k->residuals(r, J, {a, b, g}, {a, b, g}, camera, warp, kUncertainty);
+  EXPECT_EQ(k->scale(DeviceImage<float4>(d, {0, 0}), kWhitening)[3], 0.0);
+}
+
+// ---- the pipeline --------------------------------------------------------------------------------------
+
+struct Track {
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<bool> tracked;
+};
+
+// The pipeline at its default parameters over the first `frames` frames of `spec`.
+Track track(Kernels& kernels, const std::string& spec) {
+  const auto data = openRgbdDataset(spec);
+  const ParamSet params(paramSpecs());
+  const std::unique_ptr<KernelTimer> timer = kernels.device().makeTimer(kKernelCount, TimingMode::events);
+  Pipeline pipeline(kernels, fromParams(params), data->depthSize(), *data->intrinsics(), *timer);
+  Track t;
+  RgbdFrame frame;
+  std::vector<double> ms;
+  std::vector<int> calls;
+  while (data->next(frame)) {
+    const FrameStatus status = pipeline.processFrame(frame.depthMm.data(), frame.rgb.data());
+    timer->collect(ms, calls);
+    t.poses.push_back(pipeline.pose());
+    t.tracked.push_back(status.tracked);
+  }
+  return t;
+}
+
+// Per-pixel bits agree and the sums within rounding, but a level's iterations stop where the update
+// falls below `convergence` (1e-5), and one more or fewer iteration in one backend moves its pose by
+// about that much; frame to frame, such steps add up. 5 frames: within 1e-4 m and 1e-4 rad of cpp.
+TEST_F(DnaSlamCuda, SyntheticRoomTracksAsCppDoes) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const char* room = "synthetic:room,noise=kinect,frames=5";
+  const auto cpp = makeCppKernels();
+  const Track reference = track(*cpp, room);
+  for (const DnaReduction method : {cuda::DnaSlamOptions{}.reduction, DnaReduction::grid}) {
+    SCOPED_TRACE(nameOf(method));
+    const auto cuda = cudaKernels(method);
+    const Track t = track(*cuda, room);
+    ASSERT_EQ(t.poses.size(), reference.poses.size());
+    for (size_t f = 0; f < t.poses.size(); ++f) {
+      SCOPED_TRACE(fmt::format("frame {}", f));
+      EXPECT_TRUE(t.tracked[f]);
+      EXPECT_EQ(t.tracked[f], reference.tracked[f]);
+      EXPECT_LT((t.poses[f].translation() - reference.poses[f].translation()).norm(), 1e-4);
+      EXPECT_LT(Eigen::AngleAxisd(t.poses[f].rotation().transpose() * reference.poses[f].rotation()).angle(), 1e-4);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace slamperf::dnaslam
+
+#endif  // SLAMPERF_HAVE_CUDA
