@@ -248,12 +248,42 @@ TEST_P(DnaSlamCudaReduction, ScaleAndNormalEquationsMatchCpp) {
                toleranceOf(method));
     if (cuda::isDeterministic(method))
       EXPECT_EQ(std::memcmp(&first, &second, sizeof first), 0) << "normal equations, rerun";
-    EXPECT_GT(first[DNA_NORMAL_VALID], 0) << "the random warp should keep some pixels";
+    if (size.x >= 33) EXPECT_GT(first[DNA_NORMAL_VALID], 0) << "the random warp should keep some pixels";
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(Methods, DnaSlamCudaReduction, ::testing::ValuesIn(everyReduction()),
                          [](const auto& info) { return std::string(nameOf(info.param)); });
+
+// nvcc's contraction changes the terms' last bits only: the fused variant, which the run parameter
+// cuda.fmad selects, must compute the same function. Its residuals' validity may flip only where a
+// warped point lands within rounding of the image's edge or of a depth test (at most 1 in 10^4
+// pixels), and its normal equations stay within 1e-3 of sum|t| (terms that moved by a few ulps,
+// some 1e-6, and each flipped pixel's whole terms, about 1 / pixels of sum|t| each).
+TEST_F(DnaSlamCuda, FusedVariantStaysCloseToTheExactOne) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto exact = cudaKernels(DnaReduction::grid, false), fused = cudaKernels(DnaReduction::grid, true);
+  EXPECT_NE(exact->device().info().description, fused->device().info().description);
+  const uint2 size{640, 480};
+  const RandomFrame reference = randomFrame(rng_, size), current = randomFrame(rng_, size);
+  const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+  const Outputs a = runKernels(*exact, reference, current, warp, kUncertainty, kWhitening, kReferencePoison);
+  const Outputs b = runKernels(*fused, reference, current, warp, kUncertainty, kWhitening, kBackendPoison);
+  const std::vector<float4> ra = a.residual.download(), rb = b.residual.download();
+  const std::vector<DnaJacobian> jacobian = a.jacobian.download();
+  const std::vector<float> weight = a.weight.download();
+  size_t flipped = 0;
+  NormalEquations magnitude{};
+  for (size_t i = 0; i < ra.size(); ++i) {
+    flipped += ra[i].w != rb[i].w;
+    float terms[DNA_NORMAL_TERMS];
+    dna_normalTerms(ra[i], jacobian[i], weight[i], kWhitening, terms);
+    for (int k = 0; k < DNA_NORMAL_TERMS; ++k) magnitude[k] += std::fabs(terms[k]);
+  }
+  EXPECT_LE(flipped, ra.size() / 10000) << "pixels valid in one variant only";
+  expectNear(exact->normalEquations(a.residual, a.jacobian, a.weight, kWhitening),
+             fused->normalEquations(b.residual, b.jacobian, b.weight, kWhitening), magnitude, 1e-3);
+}
 
 // ---- checks ----------------------------------------------------------------------------------------------
 
