@@ -27,6 +27,7 @@
 #include "cuda/kfusion.h"
 #include "datasets/dataset.h"
 #include "dnaslam/kernels.h"
+#include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
 #include "dnaslam/solve.h"
 
@@ -40,7 +41,7 @@ using namespace slamperf::dnaslam;  // NOLINT: the set's kernels and types
 // iteration at the finest level makes them.
 struct Inputs {
   DeviceImage<float4> residual;
-  DeviceImage<Jacobian> jacobian;
+  DeviceImage<float> jacobian;  // DNA_JACOBIAN_PLANES planes
   DeviceImage<float> weight;
   DnaWhitening whitening{};
 };
@@ -50,7 +51,7 @@ Inputs makeInputs(Kernels& k, uint2 size) {
   const Intrinsics c = *data->intrinsics();
   Device& d = k.device();
   DeviceImage<float> intensity[2] = {{d, size}, {d, size}}, depth[2] = {{d, size}, {d, size}};
-  DeviceImage<float4> gradient[2] = {{d, size}, {d, size}};
+  DeviceImage<float> gradient[2] = {{d, gradientSize(size)}, {d, gradientSize(size)}};
   DeviceImage<uint8_t> rgb(d, {3 * size.x, size.y});
   DeviceImage<uint16_t> mm(d, size);
   RgbdFrame frame;
@@ -61,9 +62,12 @@ Inputs makeInputs(Kernels& k, uint2 size) {
     k.preprocess(intensity[f], depth[f], rgb, mm, 0.1f, 8.0f);
     k.gradients(gradient[f], intensity[f], depth[f]);
   }
-  Inputs in{DeviceImage<float4>(d, size), DeviceImage<Jacobian>(d, size), DeviceImage<float>(d, size)};
+  Inputs in{DeviceImage<float4>(d, size), DeviceImage<float>(d, jacobianSize(size)), DeviceImage<float>(d, size)};
+  // dna's uncertainty at the set's default parameters.
+  const Params p = fromParams(ParamSet(paramSpecs()));
+  const DnaUncertainty uncertainty{p.sigma0, p.sigma1, p.sigma2, p.edge, 1};
   k.residuals(in.residual, in.jacobian, {intensity[0], depth[0], gradient[0]}, {intensity[1], depth[1], gradient[1]},
-              {c.fx, c.fy, c.cx, c.cy}, toWarp(Eigen::Isometry3d::Identity()), {0.0005f, 0.001f, 1.0f, 1});
+              {c.fx, c.fy, c.cx, c.cy}, toWarp(Eigen::Isometry3d::Identity()), uncertainty);
   in.whitening = whiteningOf(covarianceOf(k.scale(in.residual, whiteningOf({1, 0, 1}, 0))), 5.0f);
   k.weights(in.weight, in.residual, in.whitening);
   return in;
@@ -93,7 +97,7 @@ void benchReduction(benchmark::State& state, Kernel kernel, uint2 size, DnaReduc
     state.SetIterationTime(ms[kernel] * 1e-3);
   }
   const double bytes = double(in.residual.count()) *
-                       (kernel == kScale ? sizeof(float4) : sizeof(float4) + sizeof(Jacobian) + sizeof(float));
+                       (kernel == kScale ? sizeof(float4) : sizeof(float4) + DNA_JACOBIAN_PLANES * sizeof(float) + sizeof(float));
   state.counters["bytes_read"] = bytes;
   state.counters["wall_us"] = wallUs / double(state.iterations());
   state.SetBytesProcessed(int64_t(bytes * double(state.iterations())));

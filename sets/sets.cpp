@@ -9,7 +9,7 @@ namespace slamperf {
 namespace {
 
 std::vector<KernelSetDescriptor>& sets() {
-  static std::vector<KernelSetDescriptor> all = {kfusionSet()};
+  static std::vector<KernelSetDescriptor> all = {kfusionSet(), dnaslamSet()};
   return all;
 }
 

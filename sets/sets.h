@@ -7,5 +7,6 @@
 namespace slamperf {
 
 KernelSetDescriptor kfusionSet();
+KernelSetDescriptor dnaslamSet();
 
 }  // namespace slamperf

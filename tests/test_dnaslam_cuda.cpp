@@ -90,11 +90,18 @@ TEST(DnaSlamCudaParams, WithoutADeviceTheRegistrySaysWhy) {
 // A frame pair, uploaded to one backend, and the kernels' outputs there (each poisoned first).
 struct Outputs {
   DeviceImage<float> refIntensity, refDepth, intensity, depth, weight;
-  DeviceImage<float4> refGradient, gradient, residual;
-  DeviceImage<Jacobian> jacobian;
+  DeviceImage<float> refGradient, gradient, jacobian;  // planes (math.h)
+  DeviceImage<float4> residual;
 };
 
-constexpr DnaUncertainty kUncertainty{0.0005f, 0.001f, 1.0f, 1};
+// sigma2 above 0, so that the structured-light term is computed too.
+constexpr DnaUncertainty kUncertainty{0.0005f, 0.001f, 0.002f, 1.0f, 1};
+
+// One pixel's normal-equation terms from a downloaded Jacobian image of `pixels` pixels a plane.
+void normalTermsAt(const std::vector<float4>& residual, const std::vector<float>& jacobian,
+                   const std::vector<float>& weight, size_t i, const DnaWhitening& m, float (&terms)[DNA_NORMAL_TERMS]) {
+  dna_normalTerms(residual[i], dna_loadJacobian(jacobian.data() + i, int(residual.size())), weight[i], m, terms, 1);
+}
 
 // gradients, residuals and weights of the frame pair on `k`; poison marks what the kernels must write.
 Outputs runKernels(Kernels& k, const RandomFrame& reference, const RandomFrame& current, const DnaWarp& warp,
@@ -105,12 +112,12 @@ Outputs runKernels(Kernels& k, const RandomFrame& reference, const RandomFrame& 
   r.refDepth = uploaded(k, reference.depth, size);
   r.intensity = uploaded(k, current.intensity, size);
   r.depth = uploaded(k, current.depth, size);
-  r.refGradient = poisoned<float4>(k, size, poison);
-  r.gradient = poisoned<float4>(k, size, poison);
+  r.refGradient = poisoned<float>(k, gradientSize(size), poison);
+  r.gradient = poisoned<float>(k, gradientSize(size), poison);
   k.gradients(r.refGradient, r.refIntensity, r.refDepth);
   k.gradients(r.gradient, r.intensity, r.depth);
   r.residual = poisoned<float4>(k, size, poison);
-  r.jacobian = poisoned<Jacobian>(k, size, poison);
+  r.jacobian = poisoned<float>(k, jacobianSize(size), poison);
   k.residuals(r.residual, r.jacobian, {r.refIntensity, r.refDepth, r.refGradient}, {r.intensity, r.depth, r.gradient},
               cameraFor(size), warp, uncertainty);
   r.weight = poisoned<float>(k, size, poison);
@@ -186,7 +193,8 @@ TEST_F(DnaSlamCuda, GradientsResidualsAndWeightsGiveCppsBits) {
 //
 // Every method adds the same float terms (cpp's bits, above) in double, in its own order; a double
 // sum of L terms in any order is within about L eps sum|t| of the exact one (eps = 1.1e-16). cpp
-// adds rows in order (at most w + h terms in a chain: 2.4e-13 of sum|t| at 1200x1000); the
+// adds rows in order (a row's 16 lanes, then the lanes, then the rows: at most w / 16 + 16 + h terms
+// in a chain, 1.3e-13 of sum|t| at 1200x1000); the
 // deterministic methods add short per-thread chains and then trees: together within 1e-12 of sum|t|.
 // The atomic methods may chain every pixel (1.3e-10 of sum|t| at 1.2 M pixels): within 1e-9.
 // Relative to sum|t|, not to the sum, because the normal equations' right-hand sides cancel.
@@ -223,7 +231,7 @@ TEST_P(DnaSlamCudaReduction, ScaleAndNormalEquationsMatchCpp) {
     const Outputs b = runKernels(*cuda, reference, current, warp, kUncertainty, kWhitening, kBackendPoison);
     // sum |t| of each value, from the terms of math.h.
     const std::vector<float4> residual = a.residual.download();
-    const std::vector<DnaJacobian> jacobian = a.jacobian.download();
+    const std::vector<float> jacobian = a.jacobian.download();
     const std::vector<float> weight = a.weight.download();
     for (const DnaWhitening& m : {kWhitening, whiteningOf({1, 0, 1}, 0)}) {
       ScaleSums scaleMagnitude{};
@@ -234,21 +242,26 @@ TEST_P(DnaSlamCudaReduction, ScaleAndNormalEquationsMatchCpp) {
       }
       const ScaleSums first = cuda->scale(b.residual, m), second = cuda->scale(b.residual, m);
       expectNear(cpp->scale(a.residual, m), first, scaleMagnitude, toleranceOf(method));
-      if (cuda::isDeterministic(method)) EXPECT_EQ(std::memcmp(&first, &second, sizeof first), 0) << "scale, rerun";
+      if (cuda::isDeterministic(method)) {
+        EXPECT_EQ(std::memcmp(&first, &second, sizeof first), 0) << "scale, rerun";
+      }
     }
     NormalEquations magnitude{};
     for (size_t i = 0; i < residual.size(); ++i) {
       float terms[DNA_NORMAL_TERMS];
-      dna_normalTerms(residual[i], jacobian[i], weight[i], kWhitening, terms);
+      normalTermsAt(residual, jacobian, weight, i, kWhitening, terms);
       for (int k = 0; k < DNA_NORMAL_TERMS; ++k) magnitude[k] += std::fabs(terms[k]);
     }
     const NormalEquations first = cuda->normalEquations(b.residual, b.jacobian, b.weight, kWhitening);
     const NormalEquations second = cuda->normalEquations(b.residual, b.jacobian, b.weight, kWhitening);
     expectNear(cpp->normalEquations(a.residual, a.jacobian, a.weight, kWhitening), first, magnitude,
                toleranceOf(method));
-    if (cuda::isDeterministic(method))
+    if (cuda::isDeterministic(method)) {
       EXPECT_EQ(std::memcmp(&first, &second, sizeof first), 0) << "normal equations, rerun";
-    if (size.x >= 33) EXPECT_GT(first[DNA_NORMAL_VALID], 0) << "the random warp should keep some pixels";
+    }
+    if (size.x >= 33) {
+      EXPECT_GT(first[DNA_NORMAL_VALID], 0) << "the random warp should keep some pixels";
+    }
   }
 }
 
@@ -270,14 +283,14 @@ TEST_F(DnaSlamCuda, FusedVariantStaysCloseToTheExactOne) {
   const Outputs a = runKernels(*exact, reference, current, warp, kUncertainty, kWhitening, kReferencePoison);
   const Outputs b = runKernels(*fused, reference, current, warp, kUncertainty, kWhitening, kBackendPoison);
   const std::vector<float4> ra = a.residual.download(), rb = b.residual.download();
-  const std::vector<DnaJacobian> jacobian = a.jacobian.download();
+  const std::vector<float> jacobian = a.jacobian.download();
   const std::vector<float> weight = a.weight.download();
   size_t flipped = 0;
   NormalEquations magnitude{};
   for (size_t i = 0; i < ra.size(); ++i) {
     flipped += ra[i].w != rb[i].w;
     float terms[DNA_NORMAL_TERMS];
-    dna_normalTerms(ra[i], jacobian[i], weight[i], kWhitening, terms);
+    normalTermsAt(ra, jacobian, weight, i, kWhitening, terms);
     for (int k = 0; k < DNA_NORMAL_TERMS; ++k) magnitude[k] += std::fabs(terms[k]);
   }
   EXPECT_LE(flipped, ra.size() / 10000) << "pixels valid in one variant only";
@@ -292,8 +305,9 @@ TEST_F(DnaSlamCuda, CallsThatWouldReachOutsideAnImageAreErrors) {
   const auto k = cudaKernels();
   Device& d = k->device();
   DeviceImage<float> a(d, {16, 16}), b(d, {16, 16}), small(d, {8, 8}), large(d, {32, 32}), one(d, {1, 1});
-  DeviceImage<float4> g(d, {16, 16}), g1(d, {1, 1}), r(d, {16, 16}), r1(d, {1, 1});
-  DeviceImage<Jacobian> J(d, {16, 16}), J1(d, {1, 1});
+  DeviceImage<float> g(d, gradientSize({16, 16})), g1(d, gradientSize({1, 1}));
+  DeviceImage<float> J(d, jacobianSize({16, 16})), J1(d, jacobianSize({1, 1}));
+  DeviceImage<float4> r(d, {16, 16}), r1(d, {1, 1});
   DeviceImage<uint8_t> rgb(d, {48, 16}), grey(d, {16, 16});
   DeviceImage<uint16_t> mm(d, {16, 16});
   auto expectError = [](const char* kernel, const std::function<void()>& call) {
@@ -312,10 +326,14 @@ TEST_F(DnaSlamCuda, CallsThatWouldReachOutsideAnImageAreErrors) {
   expectError("pyramid", [&] { k->pyramid(a, b, small, small); });
   expectError("pyramid", [&] { k->pyramid(small, a, a, a); });
   expectError("gradients", [&] { k->gradients(g, a, small); });
+  expectError("gradients", [&] { k->gradients(b, a, a); });  // one plane, not DNA_GRADIENT_PLANES
   expectError("residuals", [&] { k->residuals(r, J, {a, b, g}, {a, small, g}, camera, warp, kUncertainty); });
+  expectError("residuals", [&] { k->residuals(r, J, {a, b, a}, {a, b, g}, camera, warp, kUncertainty); });
+  expectError("residuals", [&] { k->residuals(r, g, {a, b, g}, {a, b, g}, camera, warp, kUncertainty); });
   expectError("residuals", [&] { k->residuals(r1, J1, {one, one, g1}, {one, one, g1}, camera, warp, kUncertainty); });
   expectError("weights", [&] { k->weights(small, r, kWhitening); });
   expectError("normalEquations", [&] { k->normalEquations(r, J, small, kWhitening); });
+  expectError("normalEquations", [&] { k->normalEquations(r, g, a, kWhitening); });
   // An image of another backend.
   const auto cpp = makeCppKernels();
   const DeviceImage<float> host(cpp->device(), {16, 16});
@@ -328,7 +346,9 @@ TEST_F(DnaSlamCuda, CallsThatWouldReachOutsideAnImageAreErrors) {
   // What fits runs; an empty image sums to zeros.
   k->preprocess(a, b, rgb, mm, 0.1f, 8);
   k->pyramid(small, small, a, b);
+  k->gradients(g, a, b);
   k->residuals(r, J, {a, b, g}, {a, b, g}, camera, warp, kUncertainty);
+  k->normalEquations(r, J, a, kWhitening);
   EXPECT_EQ(k->scale(DeviceImage<float4>(d, {0, 0}), kWhitening)[3], 0.0);
 }
 

@@ -19,7 +19,6 @@ namespace slamperf::cuda {
 
 namespace {
 
-using dnaslam::Jacobian;
 using dnaslam::NormalEquations;
 using dnaslam::ScaleSums;
 
@@ -96,24 +95,29 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
            deviceView(depthIn));
   }
 
-  void gradients(DeviceImage<float4>& gradient, const DeviceImage<float>& intensity,
+  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
                  const DeviceImage<float>& depth) override {
-    require(sameSize(intensity.size(), gradient.size()) && sameSize(depth.size(), gradient.size()), "gradients",
-            "gradient {}, intensity {} and depth {} must be one size", sizeText(gradient.size()),
-            sizeText(intensity.size()), sizeText(depth.size()));
+    const uint2 size = intensity.size();
+    require(sameSize(depth.size(), size) && sameSize(gradient.size(), dnaslam::gradientSize(size)), "gradients",
+            "intensity {} and depth {} must be one size and gradient {} its {} planes ({})", sizeText(size),
+            sizeText(depth.size()), sizeText(gradient.size()), DNA_GRADIENT_PLANES,
+            sizeText(dnaslam::gradientSize(size)));
     launch("gradients", table_.gradients, deviceView(gradient), deviceView(intensity), deviceView(depth));
   }
 
-  void residuals(DeviceImage<float4>& residual, DeviceImage<Jacobian>& jacobian,
+  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian,
                  const dnaslam::LevelImages& reference, const dnaslam::LevelImages& current,
                  const dnaslam::DnaCamera& camera, const dnaslam::DnaWarp& warp,
                  const dnaslam::DnaUncertainty& uncertainty) override {
     const uint2 size = residual.size();
-    bool same = sameSize(jacobian.size(), size);
+    bool same = sameSize(jacobian.size(), dnaslam::jacobianSize(size));
     for (const dnaslam::LevelImages* level : {&reference, &current})
       same = same && sameSize(level->intensity.size(), size) && sameSize(level->depth.size(), size) &&
-             sameSize(level->gradient.size(), size);
-    require(same, "residuals", "the residual, Jacobian and both levels' images must all be {}", sizeText(size));
+             sameSize(level->gradient.size(), dnaslam::gradientSize(size));
+    require(same, "residuals",
+            "the residual and both levels' intensity and depth must be {}, the Jacobian {} and the gradients {} "
+            "(their planes)",
+            sizeText(size), sizeText(dnaslam::jacobianSize(size)), sizeText(dnaslam::gradientSize(size)));
     // The bilinear lookup reads a 2x2 block (math.h's dna_residualPixel).
     require(isEmpty(size) || (size.x >= 2 && size.y >= 2), "residuals", "a {} image has no 2x2 block to look up",
             sizeText(size));
@@ -138,11 +142,13 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
     return totalsAfterSync("scale", sums);
   }
 
-  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<Jacobian>& jacobian,
+  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
                                   const DeviceImage<float>& weight, const dnaslam::DnaWhitening& whitening) override {
-    require(sameSize(jacobian.size(), residual.size()) && sameSize(weight.size(), residual.size()), "normalEquations",
-            "residual {}, Jacobian {} and weight {} must be one size", sizeText(residual.size()),
-            sizeText(jacobian.size()), sizeText(weight.size()));
+    const uint2 size = residual.size();
+    require(sameSize(jacobian.size(), dnaslam::jacobianSize(size)) && sameSize(weight.size(), size),
+            "normalEquations", "residual {} and weight {} must be one size and the Jacobian {} its {} planes ({})",
+            sizeText(size), sizeText(weight.size()), sizeText(jacobian.size()), DNA_JACOBIAN_PLANES,
+            sizeText(dnaslam::jacobianSize(size)));
     NormalEquations sums{};
     if (residual.count() == 0) return sums;
     prepareReduction("normalEquations", residual.count(), sums.size());

@@ -31,24 +31,6 @@ using namespace slamperf::dnaslam;  // NOLINT: math.h's dna_ functions and struc
 const dim3 kImageBlock(32, 8);
 constexpr int kReduceWarps = kDnaReduceThreads / 32;
 
-// A Jacobian is 48 bytes and images are 256-byte aligned (cudaMalloc): move it as three float4.
-static_assert(sizeof(DnaJacobian) == 48, "a Jacobian is moved as three float4");
-__host__ __device__ __forceinline__ DnaJacobian loadJacobian(const DnaJacobian* src) {
-  const float4* s = reinterpret_cast<const float4*>(src);
-  const float4 part[3] = {s[0], s[1], s[2]};
-  DnaJacobian J;
-  memcpy(&J, part, sizeof J);
-  return J;
-}
-__device__ __forceinline__ void storeJacobian(DnaJacobian* dst, const DnaJacobian& J) {
-  float4 part[3];
-  memcpy(part, &J, sizeof J);
-  float4* d = reinterpret_cast<float4*>(dst);
-  d[0] = part[0];
-  d[1] = part[1];
-  d[2] = part[2];
-}
-
 // ---- per-pixel kernels ------------------------------------------------------------------------------
 
 __global__ void preprocessKernel(ImageView<float> intensity, ImageView<float> depth, const uint8_t* rgb,
@@ -68,23 +50,27 @@ __global__ void pyramidKernel(ImageView<float> intensityOut, ImageView<float> de
   depthOut(x, y) = dna_downsampleDepth(depthIn.data, int(depthIn.size.x), int(x), int(y));
 }
 
-__global__ void gradientsKernel(ImageView<float4> gradient, ImageView<const float> intensity,
+// The gradient image is DNA_GRADIENT_PLANES planes of intensity's size: a warp writes each plane's
+// row coalesced.
+__global__ void gradientsKernel(ImageView<float> gradient, ImageView<const float> intensity,
                                 ImageView<const float> depth) {
   unsigned x, y;
-  if (pixel(gradient.size, x, y))
-    gradient(x, y) = dna_gradientPixel(intensity.data, depth.data, int(gradient.size.x), int(gradient.size.y),
-                                       int(x), int(y));
+  if (!pixel(intensity.size, x, y)) return;
+  const int w = int(intensity.size.x), h = int(intensity.size.y);
+  dna_storeGradient(gradient.data, w * h, int(x) + w * int(y),
+                    dna_gradientPixel(intensity.data, depth.data, w, h, int(x), int(y)));
 }
 
-__global__ void residualsKernel(ImageView<float4> residual, ImageView<DnaJacobian> jacobian, DnaLevelViews ref,
+// The Jacobian image is DNA_JACOBIAN_PLANES planes of the residual's size, written in place by
+// dna_residualPixel (entry k of pixel i at k * pixels + i: coalesced across a warp).
+__global__ void residualsKernel(ImageView<float4> residual, ImageView<float> jacobian, DnaLevelViews ref,
                                 DnaLevelViews cur, DnaCamera k, DnaWarp T, DnaUncertainty u) {
   unsigned x, y;
   if (!pixel(residual.size, x, y)) return;
-  DnaJacobian J;
+  const int w = int(residual.size.x), h = int(residual.size.y), i = int(x) + w * int(y);
   residual(x, y) = dna_residualPixel(ref.intensity.data, ref.depth.data, ref.gradient.data, cur.intensity.data,
-                                     cur.depth.data, cur.gradient.data, int(residual.size.x), int(residual.size.y),
-                                     int(x), int(y), k, T, u, &J);
-  storeJacobian(&jacobian(x, y), J);
+                                     cur.depth.data, cur.gradient.data, w, h, int(x), int(y), k, T, u,
+                                     jacobian.data + i, w * h);
 }
 
 __global__ void weightsKernel(ImageView<float> weight, ImageView<const float4> residual, DnaWhitening m) {
@@ -108,11 +94,12 @@ struct ScaleTerms {
 struct NormalTerms {
   static constexpr int N = DNA_NORMAL_TERMS;
   const float4* residual;
-  const DnaJacobian* jacobian;
+  const float* jacobian;  // DNA_JACOBIAN_PLANES planes of `pixels`
   const float* weight;
+  unsigned pixels;
   DnaWhitening m;
   __host__ __device__ __forceinline__ void operator()(unsigned i, float (&t)[N]) const {
-    dna_normalTerms(residual[i], loadJacobian(&jacobian[i]), weight[i], m, t);
+    dna_normalTerms(residual[i], dna_loadJacobian(jacobian + i, int(pixels)), weight[i], m, t, 1);
   }
 };
 
@@ -365,12 +352,12 @@ DnaLaunchResult launchPyramid(rt::Stream s, ImageView<float> intensityOut, Image
                          depthIn);
 }
 
-DnaLaunchResult launchGradients(rt::Stream s, ImageView<float4> gradient, ImageView<const float> intensity,
+DnaLaunchResult launchGradients(rt::Stream s, ImageView<float> gradient, ImageView<const float> intensity,
                                 ImageView<const float> depth) {
-  return launchOverImage(s, gradient.size, kImageBlock, gradientsKernel, gradient, intensity, depth);
+  return launchOverImage(s, intensity.size, kImageBlock, gradientsKernel, gradient, intensity, depth);
 }
 
-DnaLaunchResult launchResiduals(rt::Stream s, ImageView<float4> residual, ImageView<DnaJacobian> jacobian,
+DnaLaunchResult launchResiduals(rt::Stream s, ImageView<float4> residual, ImageView<float> jacobian,
                                 const DnaLevelViews& reference, const DnaLevelViews& current, const DnaCamera& camera,
                                 const DnaWarp& warp, const DnaUncertainty& uncertainty) {
   return launchOverImage(s, residual.size, kImageBlock, residualsKernel, residual, jacobian, reference, current,
@@ -389,11 +376,12 @@ DnaLaunchResult launchScale(rt::Stream s, DnaReduction method, ImageView<const f
 }
 
 DnaLaunchResult launchNormalEquations(rt::Stream s, DnaReduction method, ImageView<const float4> residual,
-                                      ImageView<const DnaJacobian> jacobian, ImageView<const float> weight,
+                                      ImageView<const float> jacobian, ImageView<const float> weight,
                                       const DnaWhitening& whitening, const DnaReduceScratch& scratch,
                                       double* hostTotals) {
-  return reduceBy(s, method, NormalTerms{residual.data, jacobian.data, weight.data, whitening},
-                  residual.size.x * residual.size.y, scratch, hostTotals);
+  const unsigned pixels = residual.size.x * residual.size.y;
+  return reduceBy(s, method, NormalTerms{residual.data, jacobian.data, weight.data, pixels, whitening}, pixels,
+                  scratch, hostTotals);
 }
 
 }  // namespace

@@ -40,7 +40,7 @@ struct DnaReduceScratch {
 // One pyramid level's images, as the residuals kernel reads them.
 struct DnaLevelViews {
   ImageView<const float> intensity, depth;
-  ImageView<const float4> gradient;
+  ImageView<const float> gradient;  // DNA_GRADIENT_PLANES planes of intensity's size
 };
 
 // cudaError_t, as an int (0: success); rt::checkLaunch turns it into an Error naming the kernel.
@@ -58,9 +58,11 @@ struct DnaKernelTable {
                                 const uint16_t* depthMm, float minDepth, float maxDepth);
   DnaLaunchResult (*pyramid)(rt::Stream, ImageView<float> intensityOut, ImageView<float> depthOut,
                              ImageView<const float> intensityIn, ImageView<const float> depthIn);
-  DnaLaunchResult (*gradients)(rt::Stream, ImageView<float4> gradient, ImageView<const float> intensity,
+  // gradient: DNA_GRADIENT_PLANES planes of intensity's size; jacobian: DNA_JACOBIAN_PLANES planes of
+  // the residual's (kernels/dnaslam/math.h).
+  DnaLaunchResult (*gradients)(rt::Stream, ImageView<float> gradient, ImageView<const float> intensity,
                                ImageView<const float> depth);
-  DnaLaunchResult (*residuals)(rt::Stream, ImageView<float4> residual, ImageView<dnaslam::DnaJacobian> jacobian,
+  DnaLaunchResult (*residuals)(rt::Stream, ImageView<float4> residual, ImageView<float> jacobian,
                                const DnaLevelViews& reference, const DnaLevelViews& current,
                                const dnaslam::DnaCamera& camera, const dnaslam::DnaWarp& warp,
                                const dnaslam::DnaUncertainty& uncertainty);
@@ -74,7 +76,7 @@ struct DnaKernelTable {
                            const dnaslam::DnaWhitening& whitening, const DnaReduceScratch& scratch,
                            double* hostTotals);
   DnaLaunchResult (*normalEquations)(rt::Stream, DnaReduction method, ImageView<const float4> residual,
-                                     ImageView<const dnaslam::DnaJacobian> jacobian, ImageView<const float> weight,
+                                     ImageView<const float> jacobian, ImageView<const float> weight,
                                      const dnaslam::DnaWhitening& whitening, const DnaReduceScratch& scratch,
                                      double* hostTotals);
 };

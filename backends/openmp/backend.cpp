@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "openmp/dnaslam.h"
 #include "openmp/kfusion.h"
 #endif
 
@@ -49,6 +50,12 @@ void registerOpenmpBackend(BackendRegistry& registry) {
   kfusion.make = [](const ParamSet& params) { return kfusion::makeOpenMPKernels(openmpOptions(params)); };
 #endif
   registry.add(std::move(kfusion));
+
+  KernelsEntry dnaslam{"dnaslam", "openmp", {}, {}};
+#ifdef SLAMPERF_HAVE_OPENMP
+  dnaslam.make = [](const ParamSet& params) { return dnaslam::makeOpenMPKernels(openmpOptions(params)); };
+#endif
+  registry.add(std::move(dnaslam));
 }
 
 }  // namespace slamperf
