@@ -30,7 +30,7 @@
 #include "dnaslam/math.h"
 #include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
-#include "dnaslam_test_inputs.h"
+#include "testing/dnaslam_inputs.h"
 #include "registry.h"
 #include "testing/device_buffers.h"
 
@@ -174,7 +174,7 @@ TEST_F(DnaSlamCuda, GradientsResidualsAndWeightsGiveCppsBits) {
       for (float nu : {5.0f, 0.0f}) {
         SCOPED_TRACE(fmt::format("{}, uncertainty {}, nu {}", sizeText(size), enabled, nu));
         const RandomFrame reference = randomFrame(rng_, size), current = randomFrame(rng_, size);
-        const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+        const DnaWarp warp = toWarp(smallMotion(rng_, 0.05, 0.03));
         DnaUncertainty u = kUncertainty;
         u.enabled = enabled;
         DnaWhitening m = kWhitening;
@@ -226,7 +226,7 @@ TEST_P(DnaSlamCudaReduction, ScaleAndNormalEquationsMatchCpp) {
   for (const uint2 size : {uint2{640, 480}, uint2{1200, 1000}, uint2{83, 61}, uint2{33, 7}, uint2{2, 2}}) {
     SCOPED_TRACE(fmt::format("{} at {}", nameOf(method), sizeText(size)));
     const RandomFrame reference = randomFrame(rng_, size), current = randomFrame(rng_, size);
-    const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+    const DnaWarp warp = toWarp(smallMotion(rng_, 0.05, 0.03));
     const Outputs a = runKernels(*cpp, reference, current, warp, kUncertainty, kWhitening, kReferencePoison);
     const Outputs b = runKernels(*cuda, reference, current, warp, kUncertainty, kWhitening, kBackendPoison);
     // sum |t| of each value, from the terms of math.h.
@@ -279,7 +279,7 @@ TEST_F(DnaSlamCuda, FusedVariantStaysCloseToTheExactOne) {
   EXPECT_NE(exact->device().info().description, fused->device().info().description);
   const uint2 size{640, 480};
   const RandomFrame reference = randomFrame(rng_, size), current = randomFrame(rng_, size);
-  const DnaWarp warp = toWarp(randomMotion(rng_, 0.05, 0.03));
+  const DnaWarp warp = toWarp(smallMotion(rng_, 0.05, 0.03));
   const Outputs a = runKernels(*exact, reference, current, warp, kUncertainty, kWhitening, kReferencePoison);
   const Outputs b = runKernels(*fused, reference, current, warp, kUncertainty, kWhitening, kBackendPoison);
   const std::vector<float4> ra = a.residual.download(), rb = b.residual.download();
