@@ -19,6 +19,7 @@
 #include "dnaslam/math.h"
 #include "dnaslam/pipeline.h"
 #include "testing/compare.h"
+#include "testing/device_buffers.h"
 #include "testing/fixtures.h"
 #include "testing/random.h"
 

@@ -48,24 +48,6 @@ std::unique_ptr<Kernels> makeBackend(const std::string& name) {
 #endif
 }
 
-template <class T>
-DeviceImage<T> uploaded(Kernels& kernels, const std::vector<T>& host, uint2 size) {
-  DeviceImage<T> image(kernels.device(), size);
-  EXPECT_EQ(host.size(), image.count());
-  image.upload(host.data());
-  return image;
-}
-
-// An output image filled with a pattern no kernel writes (0x5A5A5A5A is 1.5e16 as a float), so
-// that an unwritten pixel shows.
-template <class T>
-DeviceImage<T> poisoned(Kernels& kernels, uint2 size) {
-  DeviceImage<T> image(kernels.device(), size);
-  const std::vector<unsigned char> bytes(sizeof(T) * image.count(), 0x5A);
-  image.buffer().write(bytes.data());
-  return image;
-}
-
 template <class T, class Pixel>
 std::vector<T> perPixel(uint2 size, Pixel&& pixel) {
   std::vector<T> out(size_t(size.x) * size.y);
@@ -127,7 +109,7 @@ TEST_P(DnaSlamCpuKernels, PreprocessIsIntensityAndDepthMetres) {
   for (uint8_t& c : rgb) c = uint8_t(uniform(rng_, 0, 256));
   for (uint16_t& d : mm) d = uint16_t(uniform(rng_, 0, 10000));  // some outside [0.3, 6] m, some 0
   mm[0] = 0;
-  DeviceImage<float> intensity = poisoned<float>(*kernels_, kSize), depth = poisoned<float>(*kernels_, kSize);
+  DeviceImage<float> intensity = poisoned<float>(*kernels_, kSize, kBackendPoison), depth = poisoned<float>(*kernels_, kSize, kBackendPoison);
   kernels_->preprocess(intensity, depth, uploaded(*kernels_, rgb, {3 * kSize.x, kSize.y}), uploaded(*kernels_, mm, kSize),
                        0.3f, 6.0f);
   const int w = int(kSize.x);
@@ -141,7 +123,7 @@ TEST_P(DnaSlamCpuKernels, PreprocessIsIntensityAndDepthMetres) {
 TEST_P(DnaSlamCpuKernels, PyramidIsTheBlockMeans) {
   const uint2 fine{2 * kSize.x, 2 * kSize.y};
   const RandomFrame f = randomFrame(rng_, fine);
-  DeviceImage<float> intensity = poisoned<float>(*kernels_, kSize), depth = poisoned<float>(*kernels_, kSize);
+  DeviceImage<float> intensity = poisoned<float>(*kernels_, kSize, kBackendPoison), depth = poisoned<float>(*kernels_, kSize, kBackendPoison);
   kernels_->pyramid(intensity, depth, uploaded(*kernels_, f.intensity, fine), uploaded(*kernels_, f.depth, fine));
   EXPECT_TRUE(sameBits(
       perPixel<float>(kSize, [&](int x, int y) { return dna_downsampleIntensity(f.intensity.data(), int(fine.x), x, y); }),
@@ -153,7 +135,7 @@ TEST_P(DnaSlamCpuKernels, PyramidIsTheBlockMeans) {
 
 TEST_P(DnaSlamCpuKernels, GradientsAreThePerPixelDifferences) {
   const RandomFrame f = randomFrame(rng_, kSize);  // its gradients by dna_gradientPixel
-  DeviceImage<float> gradient = poisoned<float>(*kernels_, gradientSize(kSize));
+  DeviceImage<float> gradient = poisoned<float>(*kernels_, gradientSize(kSize), kBackendPoison);
   kernels_->gradients(gradient, uploaded(*kernels_, f.intensity, kSize), uploaded(*kernels_, f.depth, kSize));
   EXPECT_TRUE(sameBits(f.gradient, gradient.download(), kSize.x));
 }
@@ -167,8 +149,8 @@ TEST_P(DnaSlamCpuKernels, ResidualsAreThePerPixelWarp) {
     const DeviceImage<float> rg = uploaded(k, in.reference.gradient, gradientSize(kSize));
     const DeviceImage<float> ci = uploaded(k, in.current.intensity, kSize), cz = uploaded(k, in.current.depth, kSize);
     const DeviceImage<float> cg = uploaded(k, in.current.gradient, gradientSize(kSize));
-    DeviceImage<float4> residual = poisoned<float4>(k, kSize);
-    DeviceImage<float> jacobian = poisoned<float>(k, jacobianSize(kSize));
+    DeviceImage<float4> residual = poisoned<float4>(k, kSize, kBackendPoison);
+    DeviceImage<float> jacobian = poisoned<float>(k, jacobianSize(kSize), kBackendPoison);
     k.residuals(residual, jacobian, {ri, rz, rg}, {ci, cz, cg}, in.camera, in.warp, in.uncertainty);
     EXPECT_TRUE(sameBits(in.residual, residual.download(), kSize.x));
     EXPECT_TRUE(sameBits(in.jacobian, jacobian.download(), kSize.x));
@@ -183,7 +165,7 @@ TEST_P(DnaSlamCpuKernels, WeightsAreThePerPixelWeight) {
   for (float nu : {5.0f, 0.0f}) {
     Inputs in = randomInputs(rng_);
     in.whitening.nu = nu;
-    DeviceImage<float> weight = poisoned<float>(*kernels_, kSize);
+    DeviceImage<float> weight = poisoned<float>(*kernels_, kSize, kBackendPoison);
     kernels_->weights(weight, uploaded(*kernels_, in.residual, kSize), in.whitening);
     const int w = int(kSize.x);
     EXPECT_TRUE(sameBits(
@@ -246,13 +228,13 @@ TEST_P(DnaSlamCpuKernels, SameBitsAsCpp) {
     Kernels& k = *both[b];
     const DeviceImage<float> ri = uploaded(k, in.reference.intensity, kSize), rz = uploaded(k, in.reference.depth, kSize);
     const DeviceImage<float> ci = uploaded(k, in.current.intensity, kSize), cz = uploaded(k, in.current.depth, kSize);
-    DeviceImage<float> rg = poisoned<float>(k, gradientSize(kSize)), cg = poisoned<float>(k, gradientSize(kSize));
+    DeviceImage<float> rg = poisoned<float>(k, gradientSize(kSize), kBackendPoison), cg = poisoned<float>(k, gradientSize(kSize), kBackendPoison);
     k.gradients(rg, ri, rz);
     k.gradients(cg, ci, cz);
-    DeviceImage<float4> r = poisoned<float4>(k, kSize);
-    DeviceImage<float> J = poisoned<float>(k, jacobianSize(kSize));
+    DeviceImage<float4> r = poisoned<float4>(k, kSize, kBackendPoison);
+    DeviceImage<float> J = poisoned<float>(k, jacobianSize(kSize), kBackendPoison);
     k.residuals(r, J, {ri, rz, rg}, {ci, cz, cg}, in.camera, in.warp, in.uncertainty);
-    DeviceImage<float> weight = poisoned<float>(k, kSize);
+    DeviceImage<float> weight = poisoned<float>(k, kSize, kBackendPoison);
     k.weights(weight, r, in.whitening);
     scale[b] = k.scale(r, in.whitening);
     normal[b] = k.normalEquations(r, J, weight, in.whitening);

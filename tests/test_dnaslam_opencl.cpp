@@ -77,23 +77,6 @@ class ScopedLayout {
   std::string previous_;
 };
 
-template <class T>
-DeviceImage<T> uploaded(Kernels& kernels, const std::vector<T>& host, uint2 size) {
-  DeviceImage<T> image(kernels.device(), size);
-  EXPECT_EQ(host.size(), image.count());
-  image.upload(host.data());
-  return image;
-}
-
-// An output image filled with a pattern no kernel writes, so that an unwritten pixel shows.
-template <class T>
-DeviceImage<T> poisoned(Kernels& kernels, uint2 size) {
-  DeviceImage<T> image(kernels.device(), size);
-  const std::vector<unsigned char> bytes(sizeof(T) * image.count(), 0x5A);
-  image.buffer().write(bytes.data());
-  return image;
-}
-
 // Odd sizes, so that no work-group shape divides them.
 constexpr uint2 kSize{83, 61};
 
@@ -184,7 +167,7 @@ TEST_P(DnaSlamOpenCL, PreprocessGivesCppBits) {
   Kernels* both[2] = {cpp_.get(), opencl_.get()};
   for (int b = 0; b < 2; ++b) {
     Kernels& k = *both[b];
-    DeviceImage<float> i = poisoned<float>(k, kSize), z = poisoned<float>(k, kSize);
+    DeviceImage<float> i = poisoned<float>(k, kSize, kBackendPoison), z = poisoned<float>(k, kSize, kBackendPoison);
     k.preprocess(i, z, uploaded(k, rgb, {3 * kSize.x, kSize.y}), uploaded(k, mm, kSize), 0.3f, 6.0f);
     intensity[b] = i.download();
     depth[b] = z.download();
@@ -200,7 +183,7 @@ TEST_P(DnaSlamOpenCL, PyramidGivesCppBits) {
   Kernels* both[2] = {cpp_.get(), opencl_.get()};
   for (int b = 0; b < 2; ++b) {
     Kernels& k = *both[b];
-    DeviceImage<float> i = poisoned<float>(k, kSize), z = poisoned<float>(k, kSize);
+    DeviceImage<float> i = poisoned<float>(k, kSize, kBackendPoison), z = poisoned<float>(k, kSize, kBackendPoison);
     k.pyramid(i, z, uploaded(k, f.intensity, fine), uploaded(k, f.depth, fine));
     intensity[b] = i.download();
     depth[b] = z.download();
@@ -212,7 +195,7 @@ TEST_P(DnaSlamOpenCL, PyramidGivesCppBits) {
 TEST_P(DnaSlamOpenCL, GradientsGiveCppBits) {
   const RandomFrame f = randomFrame(rng_, kSize);  // with its gradients by dna_gradientPixel
   Kernels& k = *opencl_;
-  DeviceImage<float> gradient = poisoned<float>(k, gradientSize(kSize));
+  DeviceImage<float> gradient = poisoned<float>(k, gradientSize(kSize), kBackendPoison);
   k.gradients(gradient, uploaded(k, f.intensity, kSize), uploaded(k, f.depth, kSize));
   EXPECT_TRUE(matches(f.gradient, gradient.download(), kSize.x));
 }
@@ -239,13 +222,13 @@ TEST_P(DnaSlamOpenCL, ResidualsWeightsAndReductionsMatchCpp) {
       const DeviceImage<float> rg = uploaded(k, reference.gradient, gradientSize(kSize));
       const DeviceImage<float> ci = uploaded(k, current.intensity, kSize), cz = uploaded(k, current.depth, kSize);
       const DeviceImage<float> cg = uploaded(k, current.gradient, gradientSize(kSize));
-      DeviceImage<float4> r = poisoned<float4>(k, kSize);
-      DeviceImage<float> J = poisoned<float>(k, jacobianSize(kSize));
+      DeviceImage<float4> r = poisoned<float4>(k, kSize, kBackendPoison);
+      DeviceImage<float> J = poisoned<float>(k, jacobianSize(kSize), kBackendPoison);
       k.residuals(r, J, {ri, rz, rg}, {ci, cz, cg}, camera, warp, uncertainty);
       residual[b] = r.download();
       jacobian[b] = J.download();
       for (int m = 0; m < 2; ++m) {
-        DeviceImage<float> w = poisoned<float>(k, kSize);
+        DeviceImage<float> w = poisoned<float>(k, kSize, kBackendPoison);
         k.weights(w, r, whitenings[m]);
         weight[b][m] = w.download();
         scale[b][m] = k.scale(r, whitenings[m]);
@@ -322,8 +305,8 @@ TEST_P(DnaSlamOpenCL, SyntheticFramePairMatchesCpp) {
     for (int f = 0; f < 2; ++f) {
       const DeviceImage<uint8_t> rgb = uploaded(k, frames[f].rgb, {3 * size.x, size.y});
       const DeviceImage<uint16_t> mm = uploaded(k, frames[f].depthMm, size);
-      levels[f].push_back({poisoned<float>(k, size), poisoned<float>(k, size), poisoned<float>(k, gradientSize(size))});
-      levels[f].push_back({poisoned<float>(k, half), poisoned<float>(k, half), poisoned<float>(k, gradientSize(half))});
+      levels[f].push_back({poisoned<float>(k, size, kBackendPoison), poisoned<float>(k, size, kBackendPoison), poisoned<float>(k, gradientSize(size), kBackendPoison)});
+      levels[f].push_back({poisoned<float>(k, half, kBackendPoison), poisoned<float>(k, half, kBackendPoison), poisoned<float>(k, gradientSize(half), kBackendPoison)});
       k.preprocess(levels[f][0].intensity, levels[f][0].depth, rgb, mm, 0.3f, 6.0f);
       k.pyramid(levels[f][1].intensity, levels[f][1].depth, levels[f][0].intensity, levels[f][0].depth);
       for (Level& l : levels[f]) {
@@ -334,11 +317,11 @@ TEST_P(DnaSlamOpenCL, SyntheticFramePairMatchesCpp) {
       }
     }
     const Level &ref = levels[0][0], &cur = levels[1][0];
-    DeviceImage<float4> r = poisoned<float4>(k, size);
-    DeviceImage<float> J = poisoned<float>(k, jacobianSize(size));
+    DeviceImage<float4> r = poisoned<float4>(k, size, kBackendPoison);
+    DeviceImage<float> J = poisoned<float>(k, jacobianSize(size), kBackendPoison);
     k.residuals(r, J, {ref.intensity, ref.depth, ref.gradient}, {cur.intensity, cur.depth, cur.gradient}, camera,
                 warp, uncertainty);
-    DeviceImage<float> w = poisoned<float>(k, size);
+    DeviceImage<float> w = poisoned<float>(k, size, kBackendPoison);
     k.weights(w, r, whitening);
     out[b].scale = k.scale(r, whitening);
     out[b].normal = k.normalEquations(r, J, w, whitening);

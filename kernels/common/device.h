@@ -51,6 +51,14 @@ class KernelTimer {
   virtual TimingMode mode() const = 0;
 };
 
+// Runs f as one call of `kernel`, timed by `timer` (pipelines wrap every kernel call in this).
+template <class F>
+void timedCall(KernelTimer& timer, int kernel, F&& f) {
+  timer.begin(kernel);
+  f();
+  timer.end(kernel);
+}
+
 struct DeviceInfo {
   std::string backend;      // "cpp", "openmp", "opencl", "cuda"
   std::string name;         // the device, as the driver names it

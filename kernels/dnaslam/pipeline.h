@@ -5,6 +5,7 @@
 // Kernels interface and never touches pixels itself.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -63,9 +64,7 @@ class Pipeline {
   DnaWhitening estimateScale(int level, Covariance& sigma, bool fresh);
   template <class F>
   void timed(Kernel k, F&& f) {
-    timer_.begin(k);
-    f();
-    timer_.end(k);
+    timedCall(timer_, k, std::forward<F>(f));
   }
 
   Kernels& kernels_;

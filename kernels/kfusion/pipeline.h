@@ -6,6 +6,7 @@
 
 #include <array>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -63,9 +64,7 @@ class Pipeline {
   RaycastParams raycastParams() const;
   template <class F>
   void timed(Kernel k, F&& f) {
-    timer_.begin(k);
-    f();
-    timer_.end(k);
+    timedCall(timer_, k, std::forward<F>(f));
   }
 
   Kernels& kernels_;
