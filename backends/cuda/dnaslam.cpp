@@ -22,12 +22,6 @@ namespace {
 using dnaslam::NormalEquations;
 using dnaslam::ScaleSums;
 
-std::vector<std::string> kernelNames() {
-  std::vector<std::string> names;
-  for (const dnaslam::KernelInfo& k : dnaslam::kKernels) names.push_back(k.name);
-  return names;
-}
-
 // A call that would make a kernel read or write outside an image, as an Error naming the kernel.
 template <class... Args>
 void require(bool condition, const char* kernel, fmt::format_string<Args...> message, Args&&... args) {
@@ -52,7 +46,7 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
                               "-DCMAKE_CUDA_ARCHITECTURES={}{}",
                               e.what(), compiledArchitectures(), p.major, p.minor));
     }
-    device_ = std::make_unique<CudaDevice>(context_, kernelNames(), table.variant);
+    device_ = std::make_unique<CudaDevice>(context_, kernelNames(dnaslam::kKernels), table.variant);
     context_->makeCurrent();
     size_t cubBytes = 0;
     rt::checkLaunch(table.cubTempBytes(cubBytes), "sizing cub's scratch");

@@ -30,12 +30,6 @@ kfusion::VolumeView deviceView(const DeviceVolume& volume) {
 
 namespace {
 
-std::vector<std::string> kernelNames() {
-  std::vector<std::string> names;
-  for (const kfusion::KernelInfo& k : kfusion::kKernels) names.push_back(k.name);
-  return names;
-}
-
 // A limit of this backend, as an Error naming the kernel.
 template <class... Args>
 void require(bool condition, const char* kernel, fmt::format_string<Args...> message, Args&&... args) {
@@ -57,7 +51,7 @@ CudaKFusionKernels::CudaKFusionKernels(int device, const KernelTable& table, con
                     "-DCMAKE_CUDA_ARCHITECTURES={}{}",
                     e.what(), compiledArchitectures(), p.major, p.minor));
   }
-  device_ = std::make_unique<CudaDevice>(context_, kernelNames(), table.variant);
+  device_ = std::make_unique<CudaDevice>(context_, kernelNames(kfusion::kKernels), table.variant);
   partials_ = DeviceMemory(context_, sizeof(double) * kMaxReduceBlocks * kfusion::kReductionSize, "reduce");
   ticket_ = DeviceMemory(context_, sizeof(unsigned), "reduce");
   result_ = DeviceMemory(context_, sizeof(Reduction), "reduce");

@@ -59,6 +59,15 @@ void timedCall(KernelTimer& timer, int kernel, F&& f) {
   timer.end(kernel);
 }
 
+// The names of a set's kernels (its kKernels table, entries with a `name`), in their index order,
+// as a KernelTimer's owner labels them.
+template <class KernelTable>
+std::vector<std::string> kernelNames(const KernelTable& kernels) {
+  std::vector<std::string> names;
+  for (const auto& k : kernels) names.push_back(k.name);
+  return names;
+}
+
 struct DeviceInfo {
   std::string backend;      // "cpp", "openmp", "opencl", "cuda"
   std::string name;         // the device, as the driver names it

@@ -80,29 +80,29 @@ Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intr
 }
 
 void Pipeline::preprocess(Frame& frame, const uint16_t* depthMm, const uint8_t* rgb) {
-  timed(kPreprocess, [&] {
+  timedCall(timer_, kPreprocess, [&] {
     rgb_.upload(rgb);
     depthMm_.upload(depthMm);
     kernels_.preprocess(frame[0].intensity, frame[0].depth, rgb_, depthMm_, params_.minDepth, params_.maxDepth);
   });
   for (size_t l = 1; l < frame.size(); ++l)
-    timed(kPyramid, [&] {
+    timedCall(timer_, kPyramid, [&] {
       kernels_.pyramid(frame[l].intensity, frame[l].depth, frame[l - 1].intensity, frame[l - 1].depth);
     });
-  for (Level& level : frame) timed(kGradients, [&] { kernels_.gradients(level.gradient, level.intensity, level.depth); });
+  for (Level& level : frame) timedCall(timer_, kGradients, [&] { kernels_.gradients(level.gradient, level.intensity, level.depth); });
 }
 
 DnaWhitening Pipeline::estimateScale(int l, Covariance& sigma, bool fresh) {
   const DeviceImage<float4>& residual = residual_[size_t(l)];
   if (fresh || nu_ <= 0) {
     ScaleSums sums{};
-    timed(kScale, [&] { sums = kernels_.scale(residual, whiteningOf({1, 0, 1}, 0.0f)); });
+    timedCall(timer_, kScale, [&] { sums = kernels_.scale(residual, whiteningOf({1, 0, 1}, 0.0f)); });
     sigma = covarianceOf(sums);
     if (nu_ <= 0) return whiteningOf(sigma, 0.0f);
   }
   for (int i = 0; i < params_.scaleIterations; ++i) {
     ScaleSums sums{};
-    timed(kScale, [&] { sums = kernels_.scale(residual, whiteningOf(sigma, nu_)); });
+    timedCall(timer_, kScale, [&] { sums = kernels_.scale(residual, whiteningOf(sigma, nu_)); });
     const Covariance next = covarianceOf(sums);
     const double change = relativeChange(next, sigma);
     sigma = next;
@@ -122,17 +122,17 @@ bool Pipeline::track(Eigen::Isometry3d& transform, FrameStatus& status) {
     Covariance sigma;
     for (int i = 0; i < iterationsAt(params_, l); ++i) {
       const DnaWarp warp = toWarp(fromRowMajor(pose));
-      timed(kResiduals, [&] {
+      timedCall(timer_, kResiduals, [&] {
         kernels_.residuals(residual_[l], jacobian_[l], reference[l].images(), current[l].images(), cameras_[l], warp,
                            uncertainty_);
       });
       const DnaWhitening whitening = estimateScale(l, sigma, i == 0);
-      timed(kWeights, [&] { kernels_.weights(weight_[l], residual_[l], whitening); });
-      timed(kNormalEquations,
+      timedCall(timer_, kWeights, [&] { kernels_.weights(weight_[l], residual_[l], whitening); });
+      timedCall(timer_, kNormalEquations,
             [&] { last = kernels_.normalEquations(residual_[l], jacobian_[l], weight_[l], whitening); });
       lastLevel = l;
       double step = 0;
-      timed(kSolve, [&] { step = solveAndUpdate(last, pose); });
+      timedCall(timer_, kSolve, [&] { step = solveAndUpdate(last, pose); });
       ++status.iterations;
       if (step < params_.convergence) break;
     }

@@ -5,7 +5,6 @@
 // Kernels interface and never touches pixels itself.
 #pragma once
 
-#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -62,10 +61,6 @@ class Pipeline {
   // Sigma for level l's current residuals, updated in place (from the sample covariance when
   // `fresh`), and its whitening.
   DnaWhitening estimateScale(int level, Covariance& sigma, bool fresh);
-  template <class F>
-  void timed(Kernel k, F&& f) {
-    timedCall(timer_, k, std::forward<F>(f));
-  }
 
   Kernels& kernels_;
   Params params_;

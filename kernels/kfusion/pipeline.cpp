@@ -99,22 +99,22 @@ RaycastParams Pipeline::raycastParams() const {
 }
 
 void Pipeline::preprocess(const uint16_t* depthMm) {
-  timed(kAcquire, [&] { kernels_.acquire(rawDepth_, depthMm); });
-  timed(kMm2meters, [&] { kernels_.mm2meters(depth_, rawDepth_, params_.computeSizeRatio); });
-  timed(kBilateralFilter, [&] {
+  timedCall(timer_, kAcquire, [&] { kernels_.acquire(rawDepth_, depthMm); });
+  timedCall(timer_, kMm2meters, [&] { kernels_.mm2meters(depth_, rawDepth_, params_.computeSizeRatio); });
+  timedCall(timer_, kBilateralFilter, [&] {
     kernels_.bilateralFilter(scaledDepth_[0], depth_, gaussian_, params_.bilateralSigmaRange,
                              params_.bilateralRadius);
   });
   for (size_t l = 1; l < scaledDepth_.size(); ++l)
-    timed(kHalfSample, [&] { kernels_.halfSample(scaledDepth_[l], scaledDepth_[l - 1], params_.bilateralSigmaRange * 3, 1); });
+    timedCall(timer_, kHalfSample, [&] { kernels_.halfSample(scaledDepth_[l], scaledDepth_[l - 1], params_.bilateralSigmaRange * 3, 1); });
 }
 
 bool Pipeline::track(FrameStatus& status) {
   const int levels = int(scaledDepth_.size());
   for (int l = 0; l < levels; ++l) {
     const Intrinsics k = scaled(camera_, 1.0f / float(1 << l));
-    timed(kDepth2vertex, [&] { kernels_.depth2vertex(inputVertex_[l], scaledDepth_[l], inverseCameraMatrix(k)); });
-    timed(kVertex2normal, [&] { kernels_.vertex2normal(inputNormal_[l], inputVertex_[l]); });
+    timedCall(timer_, kDepth2vertex, [&] { kernels_.depth2vertex(inputVertex_[l], scaledDepth_[l], inverseCameraMatrix(k)); });
+    timedCall(timer_, kVertex2normal, [&] { kernels_.vertex2normal(inputNormal_[l], inputVertex_[l]); });
   }
   const Eigen::Isometry3d previous = pose_;
   const Mat4 projectReference = cameraMatrix(camera_) * toMat4(raycastPose_.inverse());
@@ -128,13 +128,13 @@ bool Pipeline::track(FrameStatus& status) {
     for (int l = levels - 1; l >= 0; --l) {
       for (int i = 0; i < params_.pyramidIterations[l]; ++i) {
         const Mat4 Ttrack = toMat4(pose_);
-        timed(kTrack, [&] {
+        timedCall(timer_, kTrack, [&] {
           kernels_.track(trackData_[l], inputVertex_[l], inputNormal_[l], refVertex_, refNormal_, Ttrack,
                          projectReference, params_.distThreshold, params_.normalThreshold);
         });
-        timed(kReduce, [&] { reduction = kernels_.reduce(trackData_[l], trackData_[l].size()); });
+        timedCall(timer_, kReduce, [&] { reduction = kernels_.reduce(trackData_[l], trackData_[l].size()); });
         double twistNorm = 0;
-        timed(kSolve, [&] { twistNorm = updatePose(reduction, pose_); });
+        timedCall(timer_, kSolve, [&] { twistNorm = updatePose(reduction, pose_); });
         ++status.icpIterations;
         if (twistNorm < params_.icpThreshold) break;
       }
@@ -153,7 +153,7 @@ bool Pipeline::track(FrameStatus& status) {
 
 void Pipeline::integrate() {
   const Mat4 invTrack = toMat4(pose_.inverse());
-  timed(kIntegrate, [&] {
+  timedCall(timer_, kIntegrate, [&] {
     kernels_.integrate(volume_, scaledDepth_[0], invTrack, cameraMatrix(camera_), params_.mu, params_.maxWeight);
   });
 }
@@ -161,17 +161,17 @@ void Pipeline::integrate() {
 void Pipeline::raycast() {
   raycastPose_ = pose_;
   const Mat4 view = toMat4(pose_) * inverseCameraMatrix(camera_);
-  timed(kRaycast, [&] { kernels_.raycast(refVertex_, refNormal_, volume_, view, raycastParams()); });
+  timedCall(timer_, kRaycast, [&] { kernels_.raycast(refVertex_, refNormal_, volume_, view, raycastParams()); });
   haveReference_ = true;
 }
 
 void Pipeline::render() {
-  timed(kRenderDepth, [&] { kernels_.renderDepth(depthRender_, depth_, params_.nearPlane, params_.farPlane); });
-  timed(kRenderTrack, [&] { kernels_.renderTrack(trackRender_, trackData_[0]); });
+  timedCall(timer_, kRenderDepth, [&] { kernels_.renderDepth(depthRender_, depth_, params_.nearPlane, params_.farPlane); });
+  timedCall(timer_, kRenderTrack, [&] { kernels_.renderTrack(trackRender_, trackData_[0]); });
   const Mat4 view = toMat4(pose_) * inverseCameraMatrix(camera_);
   const Eigen::Vector3d eye = pose_.translation();
   const float3 light = make3(float(eye.x()), float(eye.y()), float(eye.z()));
-  timed(kRenderVolume, [&] {
+  timedCall(timer_, kRenderVolume, [&] {
     kernels_.renderVolume(volumeRender_, volume_, view, raycastParams(), light, make3(0.1f));
   });
 }

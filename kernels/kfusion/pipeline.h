@@ -6,7 +6,6 @@
 
 #include <array>
 #include <memory>
-#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -62,10 +61,6 @@ class Pipeline {
   void raycast();
   void render();
   RaycastParams raycastParams() const;
-  template <class F>
-  void timed(Kernel k, F&& f) {
-    timedCall(timer_, k, std::forward<F>(f));
-  }
 
   Kernels& kernels_;
   Params params_;
