@@ -133,8 +133,8 @@ Trajectory atColourTimes(const Trajectory& estimate, const std::string& sequence
 // The translation target is not met on the distorted frames.
 TEST(DnaSlamRealData, TumFr1RpyDrift) {
   const std::string sequence = dataFolder() + "/tum/fr1_rpy_250";
-  if (!std::filesystem::exists(sequence + "/depth.txt"))
-    GTEST_SKIP() << "real data absent: " << sequence << " (set SLAMPERF_DATA to the shared data folder)";
+  if (!std::filesystem::exists(sequence + "/rgb.txt"))  // the GPU machine's copy has depth only
+    GTEST_SKIP() << "real data absent: " << sequence << "/rgb.txt (set SLAMPERF_DATA to the shared data folder)";
   const SequenceRun run = runSequence("cpp", "tum:" + sequence, {{"weighting", "dna"}, {"dna.sigma2", "0.002"}});
   ASSERT_EQ(run.status.size(), 250u);
   EXPECT_EQ(run.tracked(), 250u);

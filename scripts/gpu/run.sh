@@ -17,7 +17,10 @@
 #                        compute_size_ratio 2 and 1
 #             ncu        DRAM bytes of integrate (culled and sweep) and raycast from the hardware
 #                        counters
-#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes
+#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes; and
+#                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction
+#             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
+#                        cuda.reduction, opencl, openmp and cpp
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
 #                        builds the baseline, then the bench filter SLAMPERF_GPU_COMPARE_FILTER
@@ -35,9 +38,10 @@
 #           Every call copies the results so far to $OUT (if set) and prints the table last.
 #
 # On the machine you work on, make the data folder to carry (it has to be small: only the first
-# depth frames, no colour, which KinectFusion never reads):
+# depth frames, no colour, which KinectFusion never reads; and, for dnaslam, the first RGBD_FRAMES
+# frames with colour as tum/fr1_rpy_250_rgbd):
 #
-#   scripts/gpu/run.sh --pack-data [SOURCE [DEST [FRAMES]]]   # ../shared/data ./shared-data 110
+#   scripts/gpu/run.sh --pack-data [SOURCE [DEST [FRAMES [RGBD_FRAMES]]]]   # ../shared/data ./shared-data 110 40
 #
 # and, to measure a change against the commit before it in one call (stage compare), the baseline's
 # sources (git ignores build/; carry build/baseline-src too):
@@ -55,7 +59,7 @@ root=$(pwd)
 # ---- packing the data (runs where the full data is) -------------------------------------------------
 
 pack_data() {
-  local source=${1:-../shared/data} dest=${2:-./shared-data} frames=${3:-110}
+  local source=${1:-../shared/data} dest=${2:-./shared-data} frames=${3:-110} rgbd_frames=${4:-40}
   local from="$source/tum/fr1_rpy_250" to="$dest/tum/fr1_rpy_250"
   [ -f "$from/depth.txt" ] || { echo "pack-data: $from/depth.txt not found" >&2; exit 2; }
   rm -rf "$to" && mkdir -p "$to/depth" || exit 2
@@ -67,7 +71,19 @@ pack_data() {
   while read -r _ file; do cp "$from/$file" "$to/$file"; done <"$to/depth.list"
   rm "$to/depth.list"
   cp "$from/groundtruth.txt" "$to/"
-  echo "pack-data: $to: $(grep -vc '^#' "$to/depth.txt") depth frames, $(du -sh "$dest" | cut -f1) in all"
+  # dnaslam's copy: the first rgbd_frames entries of both lists (in fr1_rpy_250 the n-th colour
+  # image is the n-th depth image's partner).
+  local rgbd=$dest/tum/fr1_rpy_250_rgbd list
+  rm -rf "$rgbd" && mkdir -p "$rgbd/depth" "$rgbd/rgb" || exit 2
+  for list in depth rgb; do
+    grep -v '^#' "$from/$list.txt" | head -n "$rgbd_frames" >"$rgbd/$list.list"
+    { grep '^#' "$from/$list.txt"; cat "$rgbd/$list.list"; } >"$rgbd/$list.txt"
+    while read -r _ file; do cp "$from/$file" "$rgbd/$file"; done <"$rgbd/$list.list"
+    rm "$rgbd/$list.list"
+  done
+  cp "$from/groundtruth.txt" "$rgbd/"
+  echo "pack-data: $to: $(grep -vc '^#' "$to/depth.txt") depth frames; $rgbd: $(grep -vc '^#' "$rgbd/rgb.txt")" \
+    "RGB-D frames; $(du -sh "$dest" | cut -f1) in all"
   echo "pack-data: carry '$dest' with the run (git ignores /shared-data/)"
 }
 
@@ -88,7 +104,7 @@ esac
 data=${1:-./shared-data}
 [ $# -gt 0 ] && shift
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(info build test sanitize runs ncu bench baselines table)
+[ ${#stages[@]} -eq 0 ] && stages=(info build test sanitize runs ncu bench dnaslam baselines table)
 data=$(realpath -m "$data")
 build=${SLAMPERF_GPU_BUILD:-build/gpu}
 results=$root/build/gpu-results
@@ -100,6 +116,7 @@ export CUDA_MODULE_LOADING=EAGER
 # The OpenCL backend (another engineer's) sees NVIDIA's platform through this, when present.
 [ -f scripts/opencl-nvidia.sh ] && source scripts/opencl-nvidia.sh 2>>"$results/opencl-icd.log"
 tum="$data/tum/fr1_rpy_250"
+tum_rgbd="$data/tum/fr1_rpy_250_rgbd"
 status_file=$results/status.txt
 touch "$status_file"
 
@@ -275,6 +292,23 @@ stage_bench() {
     --benchmark_out="$results/bench-cuda.json" --benchmark_out_format=json
 }
 
+# dnaslam on the RGB-D copy's frames (SLAMPERF_GPU_DNASLAM_FRAMES, default all): cuda with each
+# cuda.reduction (SLAMPERF_GPU_REDUCTIONS narrows them), then opencl, openmp and cpp, into
+# runs-dnaslam/<name>.
+stage_dnaslam() {
+  [ -f "$tum_rgbd/rgb.txt" ] || { echo "no $tum_rgbd/rgb.txt (scripts/gpu/run.sh --pack-data): skipped"; return 0; }
+  local name out backend
+  for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} opencl openmp cpp; do
+    backend=cuda
+    case $name in opencl | openmp | cpp) backend=$name ;; esac
+    out=$results/runs-dnaslam/$name
+    rm -rf "$out"
+    step "dnaslam-$name" 300 "$results/dnaslam-$name.log" "$bin" run dnaslam --backend "$backend" \
+      --dataset "tum:$tum_rgbd" ${SLAMPERF_GPU_DNASLAM_FRAMES:+--frames $SLAMPERF_GPU_DNASLAM_FRAMES} \
+      --out "$out" $([ "$backend" = cuda ] && echo "--param cuda.reduction=$name")
+  done
+}
+
 # cpp at ratio 1 takes about a second a frame: only with SLAMPERF_CPP_RATIO1=1.
 stage_baselines() {
   have_data || return 0
@@ -439,6 +473,37 @@ if any(compare.values()):
     for name, by in figures.items():
         print(f"  {name:44} " + " ".join(f"{by.get(k, '-'):>16}" for k in keys))
 
+# dnaslam: ms per frame of the computation and by kernel, and the drift.
+dna = sorted(glob.glob(os.path.join(results, "runs-dnaslam", "*", "summary.json")))
+if dna:
+    kernels = ["preprocess", "pyramid", "gradients", "residuals", "weights", "scale", "normalEquations", "solve"]
+    print("\n==== slamperf run dnaslam, fr1_rpy_250_rgbd: ms per frame (computation mean, median; kernels' "
+          "calls added)")
+    print(f"  {'run':14} {'comp':>7} {'median':>7} " + " ".join(f"{k[:8]:>8}" for k in kernels) +
+          f" {'RPE m/s':>8} {'deg/s':>6}")
+    for path in dna:
+        j = load(path)
+        if not j:
+            continue
+        frames = max(j.get("frames", {}).get("measured", 0) or 0, 1)
+        comp = j.get("computation", {})
+        rpe = j.get("accuracy", {}).get("rpe", {})
+        per = [(j.get("kernels", {}).get(k, {}).get("total_ms") or 0) / frames for k in kernels]
+        print(f"  {os.path.basename(os.path.dirname(path)):14} {comp.get('mean_ms', 0):7.3f} "
+              f"{comp.get('median_ms', 0):7.3f} " + " ".join(f"{v:8.4f}" for v in per) +
+              f" {rpe.get('rmse_m_per_s', float('nan')):8.4f} {rpe.get('rmse_deg_per_s', float('nan')):6.2f}"
+              + ("" if j.get("status") == "complete" else f"  ({j.get('status')})"))
+    print("  target (H100/H200): cuda <= 1 ms a frame")
+
+if bench:
+    rows = [b for b in bench.get("benchmarks", []) if b["name"].startswith("cuda/dnaslam/")]
+    if rows:
+        print("\n==== bench_dnaslam_cuda (events): us per call")
+        for b in rows:
+            n = b["name"].split("/iterations:")[0].split("/manual_time")[0]
+            t = b.get("real_time", 0) * {"ns": 1e-3, "us": 1, "ms": 1e3}.get(b.get("time_unit", "us"), 1)
+            print(f"  {n:56} " + (f"ERROR {b.get('error_message', '')}" if b.get("error_occurred") else f"{t:9.2f}"))
+
 if bench:
     print(f"\n==== bench_cuda (events; copy bandwidth {copy or 0:.0f} GB/s read+written)")
     print(f"  {'benchmark':44} {'fps comp':>9} {'fps wall':>9} {'track ms':>8} {'1st ms':>7} "
@@ -467,9 +532,10 @@ PY
 
 for s in "${stages[@]}"; do
   case $s in
-    info | build | test | gputest | sanitize | runs | ncu | bench | baselines | compare | table) ;;
+    info | build | test | gputest | sanitize | runs | ncu | bench | dnaslam | baselines | compare | table) ;;
     *)
-      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench baselines compare table)" >&2
+      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench dnaslam baselines compare" \
+        "table)" >&2
       exit 2
       ;;
   esac
