@@ -1,9 +1,9 @@
 // DNA-SLAM on the CUDA backend against the serial cpp backend, on fresh random inputs: every
 // per-pixel kernel gives cpp's bits (the exact build, -fmad=false), every reduction method
 // (cuda.reduction) gives cpp's sums within a stated tolerance and the deterministic ones the same
-// bits on every run, the calls that would reach outside an image are errors, and the pipeline on
-// the synthetic room tracks as cpp does. Without a CUDA device every test that needs one skips,
-// saying why ("no CUDA device: ...").
+// bits on every run, an image of another backend is an error, and the pipeline on the synthetic
+// room tracks as cpp does. Without a CUDA device every test that needs one skips, saying why ("no
+// CUDA device: ...").
 #include <gtest/gtest.h>
 
 #ifdef SLAMPERF_HAVE_CUDA
@@ -15,7 +15,6 @@
 #include <array>
 #include <cmath>
 #include <cstring>
-#include <functional>
 #include <iterator>
 #include <memory>
 #include <string>
@@ -141,7 +140,8 @@ TEST_F(DnaSlamCuda, PreprocessAndPyramidGiveCppsBits) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto cuda = cudaKernels();
   const auto cpp = makeCppKernels();
-  for (const uint2 size : {uint2{83, 61}, uint2{640, 480}}) {
+  // 166x122: no multiple of a block, and the pyramid (which takes an even size) halves it to odd sides.
+  for (const uint2 size : {uint2{166, 122}, uint2{640, 480}}) {
     SCOPED_TRACE(sizeText(size));
     std::vector<uint8_t> rgb(3 * size_t(size.x) * size.y);
     std::vector<uint16_t> mm(size_t(size.x) * size.y);
@@ -298,58 +298,20 @@ TEST_F(DnaSlamCuda, FusedVariantStaysCloseToTheExactOne) {
              fused->normalEquations(b.residual, b.jacobian, b.weight, kWhitening), magnitude, 1e-3);
 }
 
-// ---- checks ----------------------------------------------------------------------------------------------
+// ---- this backend's own checks (the interface's are in test_dnaslam_checks.cpp) -------------------
 
-TEST_F(DnaSlamCuda, CallsThatWouldReachOutsideAnImageAreErrors) {
+TEST_F(DnaSlamCuda, ImagesOfAnotherBackendAreRefused) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  Device& d = k->device();
-  DeviceImage<float> a(d, {16, 16}), b(d, {16, 16}), small(d, {8, 8}), large(d, {32, 32}), one(d, {1, 1});
-  DeviceImage<float> g(d, gradientSize({16, 16})), g1(d, gradientSize({1, 1}));
-  DeviceImage<float> J(d, jacobianSize({16, 16})), J1(d, jacobianSize({1, 1}));
-  DeviceImage<float4> r(d, {16, 16}), r1(d, {1, 1});
-  DeviceImage<uint8_t> rgb(d, {48, 16}), grey(d, {16, 16});
-  DeviceImage<uint16_t> mm(d, {16, 16});
-  auto expectError = [](const char* kernel, const std::function<void()>& call) {
-    SCOPED_TRACE(kernel);
-    try {
-      call();
-      ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(kernel), std::string::npos) << e.what();
-    }
-  };
-  const DnaCamera camera = cameraFor({16, 16});
-  const DnaWarp warp = toWarp(Eigen::Isometry3d::Identity());
-  expectError("preprocess", [&] { k->preprocess(a, b, grey, mm, 0.1f, 8); });
-  expectError("preprocess", [&] { k->preprocess(large, large, rgb, mm, 0.1f, 8); });
-  expectError("pyramid", [&] { k->pyramid(a, b, small, small); });
-  expectError("pyramid", [&] { k->pyramid(small, a, a, a); });
-  expectError("gradients", [&] { k->gradients(g, a, small); });
-  expectError("gradients", [&] { k->gradients(b, a, a); });  // one plane, not DNA_GRADIENT_PLANES
-  expectError("residuals", [&] { k->residuals(r, J, {a, b, g}, {a, small, g}, camera, warp, kUncertainty); });
-  expectError("residuals", [&] { k->residuals(r, J, {a, b, a}, {a, b, g}, camera, warp, kUncertainty); });
-  expectError("residuals", [&] { k->residuals(r, g, {a, b, g}, {a, b, g}, camera, warp, kUncertainty); });
-  expectError("residuals", [&] { k->residuals(r1, J1, {one, one, g1}, {one, one, g1}, camera, warp, kUncertainty); });
-  expectError("weights", [&] { k->weights(small, r, kWhitening); });
-  expectError("normalEquations", [&] { k->normalEquations(r, J, small, kWhitening); });
-  expectError("normalEquations", [&] { k->normalEquations(r, g, a, kWhitening); });
-  // An image of another backend.
   const auto cpp = makeCppKernels();
   const DeviceImage<float> host(cpp->device(), {16, 16});
+  DeviceImage<float> depth(k->device(), {16, 16}), gradient(k->device(), gradientSize({16, 16}));
   try {
-    k->gradients(g, host, b);
+    k->gradients(gradient, host, depth);
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("another backend"), std::string::npos) << e.what();
   }
-  // What fits runs; an empty image sums to zeros.
-  k->preprocess(a, b, rgb, mm, 0.1f, 8);
-  k->pyramid(small, small, a, b);
-  k->gradients(g, a, b);
-  k->residuals(r, J, {a, b, g}, {a, b, g}, camera, warp, kUncertainty);
-  k->normalEquations(r, J, a, kWhitening);
-  EXPECT_EQ(k->scale(DeviceImage<float4>(d, {0, 0}), kWhitening)[3], 0.0);
 }
 
 // ---- the pipeline --------------------------------------------------------------------------------------

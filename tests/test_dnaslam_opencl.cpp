@@ -252,8 +252,8 @@ TEST_P(DnaSlamOpenCL, ResidualsWeightsAndReductionsMatchCpp) {
 }
 
 // An image larger than the reductions' groups times their items times 4 pixels (the most groups
-// a device gets), so items loop over several pixels; and an empty one (every sum 0).
-TEST_P(DnaSlamOpenCL, ReductionsOfLargeAndEmptyImages) {
+// a device gets), so items loop over several pixels.
+TEST_P(DnaSlamOpenCL, ReductionsOfLargeImages) {
   const uint2 large{640, 480};
   std::vector<float4> residual(size_t(large.x) * large.y);
   for (float4& r : residual) {
@@ -267,9 +267,6 @@ TEST_P(DnaSlamOpenCL, ReductionsOfLargeAndEmptyImages) {
   const ScaleSums actual = opencl_->scale(uploaded(*opencl_, residual, large), m);
   expectSums(expected, actual, scaleMagnitude(residual, m), kScaleCounts);
   EXPECT_GT(expected[3], 0.7 * double(residual.size()));
-
-  const DeviceImage<float4> empty(opencl_->device(), {0, 0});
-  EXPECT_EQ(opencl_->scale(empty, m), ScaleSums{});
 }
 
 // Two frames of the synthetic room through the chain the pipeline runs, on both backends.

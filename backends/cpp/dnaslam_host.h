@@ -24,8 +24,9 @@ class HostKernels : public Kernels {
   HostKernels(std::unique_ptr<Device> device, Loop loop) : device_(std::move(device)), loop_(loop) {}
   Device& device() override { return *device_; }
 
-  void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
-                  const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
+ protected:
+  void runPreprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
+                     const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
     float *out = hostData(intensity), *z = hostData(depth);
     const uint8_t* colour = hostData(rgb);
     const uint16_t* mm = hostData(depthMm);
@@ -38,8 +39,8 @@ class HostKernels : public Kernels {
     });
   }
 
-  void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut, const DeviceImage<float>& intensityIn,
-               const DeviceImage<float>& depthIn) override {
+  void runPyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
+                  const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) override {
     float *intensity = hostData(intensityOut), *depth = hostData(depthOut);
     const float *intensityFine = hostData(intensityIn), *depthFine = hostData(depthIn);
     const int w = int(intensityOut.size().x), fineWidth = int(intensityIn.size().x);
@@ -53,8 +54,8 @@ class HostKernels : public Kernels {
 
   // Interior pixels read their neighbours directly (contiguous loads, so the row vectorises); the
   // image's border pixels go through dna_gradientPixel's clamped reads. Both compute dna_gradientOf.
-  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
-                 const DeviceImage<float>& depth) override {
+  void runGradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
+                    const DeviceImage<float>& depth) override {
     float* out = hostData(gradient);
     const float *in = hostData(intensity), *z = hostData(depth);
     const int w = int(intensity.size().x), h = int(intensity.size().y), n = w * h;
@@ -76,9 +77,9 @@ class HostKernels : public Kernels {
     });
   }
 
-  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
-                 const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
-                 const DnaUncertainty& uncertainty) override {
+  void runResiduals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
+                    const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
+                    const DnaUncertainty& uncertainty) override {
     float4* out = hostData(residual);
     float* J = hostData(jacobian);
     const float *refIntensity = hostData(reference.intensity), *refDepth = hostData(reference.depth);
@@ -99,8 +100,8 @@ class HostKernels : public Kernels {
     });
   }
 
-  void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
-               const DnaWhitening& whitening) override {
+  void runWeights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
+                  const DnaWhitening& whitening) override {
     float* out = hostData(weight);
     const float4* r = hostData(residual);
     const int w = int(weight.size().x);
@@ -110,7 +111,7 @@ class HostKernels : public Kernels {
     });
   }
 
-  ScaleSums scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) override {
+  ScaleSums runScale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) override {
     const float4* r = hostData(residual);
     const int w = int(residual.size().x), h = int(residual.size().y);
     const DnaWhitening m = whitening;
@@ -125,8 +126,8 @@ class HostKernels : public Kernels {
     return inRowOrder(scaleRows_);
   }
 
-  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
-                                  const DeviceImage<float>& weight, const DnaWhitening& whitening) override {
+  NormalEquations runNormalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
+                                     const DeviceImage<float>& weight, const DnaWhitening& whitening) override {
     const float4* r = hostData(residual);
     const float* J = hostData(jacobian);
     const float* wt = hostData(weight);

@@ -1,8 +1,8 @@
-// The CUDA backend's DNA-SLAM kernels, host side: the checks of what would reach outside an image
-// on the device, and launches of cuda/dnaslam_launch.h's table on the backend's stream. The
-// reductions' scratch is allocated once, when the kernels are made (thrust_by_key's expansion when
-// an image first needs it, and again only for a larger one); each reduction moves only its totals
-// to the host, in one copy. Kernel times come from the device's timer (CudaTimer: events).
+// The CUDA backend's DNA-SLAM kernels, host side: launches of cuda/dnaslam_launch.h's table on the
+// backend's stream, of calls that dnaslam::Kernels has checked, and the checks of this backend's own
+// limits (32-bit pixel indices in the reductions). The reductions' scratch is allocated once, when
+// the kernels are made (thrust_by_key's expansion when an image first needs it, and again only for a
+// larger one); each reduction moves only its totals to the host, in one copy. Kernel times come from the device's timer (CudaTimer: events).
 #include "cuda/dnaslam.h"
 
 #include <fmt/format.h>
@@ -21,14 +21,6 @@ namespace {
 
 using dnaslam::NormalEquations;
 using dnaslam::ScaleSums;
-
-// A call that would make a kernel read or write outside an image, as an Error naming the kernel.
-template <class... Args>
-void require(bool condition, const char* kernel, fmt::format_string<Args...> message, Args&&... args) {
-  requireArgument(condition, "dnaslam", kernel, message, std::forward<Args>(args)...);
-}
-
-bool sameSize(uint2 a, uint2 b) { return a.x == b.x && a.y == b.y; }
 
 DnaLevelViews levelViews(const dnaslam::LevelImages& level) {
   return {deviceView(level.intensity), deviceView(level.depth), deviceView(level.gradient)};
@@ -64,71 +56,41 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
 
   Device& device() override { return *device_; }
 
-  void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
-                  const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
-    const uint2 size = intensity.size();
-    require(sameSize(depth.size(), size) && sameSize(depthMm.size(), size), "preprocess",
-            "intensity {}, depth {} and depthMm {} must be one size", sizeText(size), sizeText(depth.size()),
-            sizeText(depthMm.size()));
-    require(sameSize(rgb.size(), {3 * size.x, size.y}), "preprocess",
-            "rgb is {}: three bytes a pixel of the {} image take {}", sizeText(rgb.size()), sizeText(size),
-            sizeText({3 * size.x, size.y}));
+ private:
+  // Launches of calls that dnaslam::Kernels has checked.
+  void runPreprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
+                     const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
     launch("preprocess", table_.preprocess, deviceView(intensity), deviceView(depth), devicePointer(rgb),
            devicePointer(depthMm), minDepth, maxDepth);
   }
 
-  void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut, const DeviceImage<float>& intensityIn,
-               const DeviceImage<float>& depthIn) override {
-    const uint2 out = intensityOut.size(), in = intensityIn.size();
-    require(sameSize(depthOut.size(), out) && sameSize(depthIn.size(), in), "pyramid",
-            "the intensity and depth images of a level must be one size ({} and {} out, {} and {} in)", sizeText(out),
-            sizeText(depthOut.size()), sizeText(in), sizeText(depthIn.size()));
-    require(fitsIn({2 * out.x, 2 * out.y}, in), "pyramid", "a {} level needs a finer one of at least {}, not {}",
-            sizeText(out), sizeText({2 * out.x, 2 * out.y}), sizeText(in));
+  void runPyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
+                  const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) override {
     launch("pyramid", table_.pyramid, deviceView(intensityOut), deviceView(depthOut), deviceView(intensityIn),
            deviceView(depthIn));
   }
 
-  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
-                 const DeviceImage<float>& depth) override {
-    const uint2 size = intensity.size();
-    require(sameSize(depth.size(), size) && sameSize(gradient.size(), dnaslam::gradientSize(size)), "gradients",
-            "intensity {} and depth {} must be one size and gradient {} its {} planes ({})", sizeText(size),
-            sizeText(depth.size()), sizeText(gradient.size()), DNA_GRADIENT_PLANES,
-            sizeText(dnaslam::gradientSize(size)));
+  void runGradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
+                    const DeviceImage<float>& depth) override {
     launch("gradients", table_.gradients, deviceView(gradient), deviceView(intensity), deviceView(depth));
   }
 
-  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian,
-                 const dnaslam::LevelImages& reference, const dnaslam::LevelImages& current,
-                 const dnaslam::DnaCamera& camera, const dnaslam::DnaWarp& warp,
-                 const dnaslam::DnaUncertainty& uncertainty) override {
-    const uint2 size = residual.size();
-    bool same = sameSize(jacobian.size(), dnaslam::jacobianSize(size));
-    for (const dnaslam::LevelImages* level : {&reference, &current})
-      same = same && sameSize(level->intensity.size(), size) && sameSize(level->depth.size(), size) &&
-             sameSize(level->gradient.size(), dnaslam::gradientSize(size));
-    require(same, "residuals",
-            "the residual and both levels' intensity and depth must be {}, the Jacobian {} and the gradients {} "
-            "(their planes)",
-            sizeText(size), sizeText(dnaslam::jacobianSize(size)), sizeText(dnaslam::gradientSize(size)));
-    // The bilinear lookup reads a 2x2 block (math.h's dna_residualPixel).
-    require(isEmpty(size) || (size.x >= 2 && size.y >= 2), "residuals", "a {} image has no 2x2 block to look up",
-            sizeText(size));
+  void runResiduals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian,
+                    const dnaslam::LevelImages& reference, const dnaslam::LevelImages& current,
+                    const dnaslam::DnaCamera& camera, const dnaslam::DnaWarp& warp,
+                    const dnaslam::DnaUncertainty& uncertainty) override {
     launch("residuals", table_.residuals, deviceView(residual), deviceView(jacobian), levelViews(reference),
            levelViews(current), camera, warp, uncertainty);
   }
 
-  void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
-               const dnaslam::DnaWhitening& whitening) override {
-    require(sameSize(weight.size(), residual.size()), "weights", "weight {} and residual {} must be one size",
-            sizeText(weight.size()), sizeText(residual.size()));
+  void runWeights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
+                  const dnaslam::DnaWhitening& whitening) override {
     launch("weights", table_.weights, deviceView(weight), deviceView(residual), whitening);
   }
 
-  ScaleSums scale(const DeviceImage<float4>& residual, const dnaslam::DnaWhitening& whitening) override {
+  // The interface has refused an empty residual, which the reductions' launches cannot take.
+  ScaleSums runScale(const DeviceImage<float4>& residual, const dnaslam::DnaWhitening& whitening) override {
     ScaleSums sums{};
-    if (residual.count() == 0) return sums;
     prepareReduction("scale", residual.count(), sums.size());
     rt::checkLaunch(table_.scale(context_->stream(), reduction_, deviceView(residual), whitening, scratch_,
                                  totalsHost_.as<double>()),
@@ -136,15 +98,10 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
     return totalsAfterSync("scale", sums);
   }
 
-  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
-                                  const DeviceImage<float>& weight, const dnaslam::DnaWhitening& whitening) override {
-    const uint2 size = residual.size();
-    require(sameSize(jacobian.size(), dnaslam::jacobianSize(size)) && sameSize(weight.size(), size),
-            "normalEquations", "residual {} and weight {} must be one size and the Jacobian {} its {} planes ({})",
-            sizeText(size), sizeText(weight.size()), sizeText(jacobian.size()), DNA_JACOBIAN_PLANES,
-            sizeText(dnaslam::jacobianSize(size)));
+  NormalEquations runNormalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
+                                     const DeviceImage<float>& weight,
+                                     const dnaslam::DnaWhitening& whitening) override {
     NormalEquations sums{};
-    if (residual.count() == 0) return sums;
     prepareReduction("normalEquations", residual.count(), sums.size());
     rt::checkLaunch(table_.normalEquations(context_->stream(), reduction_, deviceView(residual), deviceView(jacobian),
                                            deviceView(weight), whitening, scratch_, totalsHost_.as<double>()),
@@ -152,7 +109,6 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
     return totalsAfterSync("normalEquations", sums);
   }
 
- private:
   template <class Launch, class... Args>
   void launch(const char* kernel, Launch function, Args&&... args) {
     context_->makeCurrent();

@@ -68,29 +68,30 @@ class OpenCLDnaSlam final : public dnaslam::Kernels {
 
   Device& device() override { return device_; }
 
-  void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
-                  const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
+ private:
+  void runPreprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
+                     const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
     const uint2 size = intensity.size();
     launchImage(preprocess_, size, intensity.buffer(), depth.buffer(), rgb.buffer(), depthMm.buffer(), int(size.x),
                 int(size.y), minDepth, maxDepth);
   }
 
-  void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut, const DeviceImage<float>& intensityIn,
-               const DeviceImage<float>& depthIn) override {
+  void runPyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
+                  const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) override {
     const uint2 size = intensityOut.size();
     launchImage(pyramid_, size, intensityOut.buffer(), depthOut.buffer(), intensityIn.buffer(), depthIn.buffer(),
                 int(size.x), int(size.y), int(intensityIn.size().x));
   }
 
-  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
-                 const DeviceImage<float>& depth) override {
+  void runGradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
+                    const DeviceImage<float>& depth) override {
     const uint2 size = intensity.size();
     launchImage(gradients_, size, gradient.buffer(), intensity.buffer(), depth.buffer(), int(size.x), int(size.y));
   }
 
-  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
-                 const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
-                 const DnaUncertainty& uncertainty) override {
+  void runResiduals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
+                    const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
+                    const DnaUncertainty& uncertainty) override {
     const uint2 size = residual.size();
     launchImage(residuals_, size, residual.buffer(), jacobian.buffer(), reference.intensity.buffer(),
                 reference.depth.buffer(), reference.gradient.buffer(), current.intensity.buffer(),
@@ -98,26 +99,25 @@ class OpenCLDnaSlam final : public dnaslam::Kernels {
                 uncertainty);
   }
 
-  void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
-               const DnaWhitening& whitening) override {
+  void runWeights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
+                  const DnaWhitening& whitening) override {
     const uint2 size = weight.size();
     launchImage(weights_, size, weight.buffer(), residual.buffer(), int(size.x), int(size.y), whitening);
   }
 
-  ScaleSums scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) override {
+  ScaleSums runScale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) override {
     const size_t groups = reduce(scale_, scaleItems_, kScaleTerms, residual.count(), residual.buffer(),
                                  cl_uint(residual.count()), whitening);
     return partials_.total<kScaleTerms>(groups);
   }
 
-  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
-                                  const DeviceImage<float>& weight, const DnaWhitening& whitening) override {
+  NormalEquations runNormalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
+                                     const DeviceImage<float>& weight, const DnaWhitening& whitening) override {
     const size_t groups = reduce(normalEquations_, normalItems_, DNA_NORMAL_TERMS, residual.count(), residual.buffer(),
                                  jacobian.buffer(), weight.buffer(), cl_uint(residual.count()), whitening);
     return partials_.total<DNA_NORMAL_TERMS>(groups);
   }
 
- private:
   // A work-item per pixel of an image of `size`.
   template <class... Args>
   void launchImage(Kernel& kernel, uint2 size, const Args&... args) {

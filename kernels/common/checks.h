@@ -6,8 +6,10 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <utility>
 
+#include "common/device.h"
 #include "common/error.h"
 #include "common/types.h"
 
@@ -28,5 +30,29 @@ inline bool fitsIn(uint2 inner, uint2 outer) { return inner.x <= outer.x && inne
 
 // "640x480", for messages.
 inline std::string sizeText(uint2 size) { return fmt::format("{}x{}", size.x, size.y); }
+
+inline bool sameSize(uint2 a, uint2 b) { return a.x == b.x && a.y == b.y; }
+
+// An image a kernel reads or writes: allocated (not default-made or moved from) and with pixels.
+template <class T>
+void requireImage(const char* set, const char* kernel, std::string_view name, const DeviceImage<T>& image) {
+  requireArgument(bool(image), set, kernel, "{} is not allocated", name);
+  requireArgument(!isEmpty(image.size()), set, kernel, "{} {} is empty", name, sizeText(image.size()));
+}
+
+// The two images of a pixel-to-pixel kernel have one size: "<a> AxB and <b> CxD differ in size".
+inline void requireSameSize(const char* set, const char* kernel, std::string_view a, uint2 aSize, std::string_view b,
+                            uint2 bSize) {
+  requireArgument(sameSize(aSize, bSize), set, kernel, "{} {} and {} {} differ in size", a, sizeText(aSize), b,
+                  sizeText(bSize));
+}
+
+// An image whose size follows from another's (planes of it, half of it): "<name> AxB is not CxD
+// (<reason>)", where `reason` says what `expected` is.
+inline void requireSize(const char* set, const char* kernel, std::string_view name, uint2 actual, uint2 expected,
+                        std::string_view reason) {
+  requireArgument(sameSize(actual, expected), set, kernel, "{} {} is not {} ({})", name, sizeText(actual),
+                  sizeText(expected), reason);
+}
 
 }  // namespace slamperf

@@ -69,7 +69,12 @@ using ScaleSums = std::array<double, 4>;
 using NormalEquations = std::array<double, DNA_NORMAL_TERMS>;
 
 // The kernels. Images live in the backend's memory; only scale() and normalEquations() cross to
-// the host (4 and 30 numbers), where the pipeline estimates Sigma and solves the 6x6 system.
+// the host (4 and 30 numbers), where the pipeline estimates Sigma and solves the 6x6 system. Each
+// public call checks its arguments first (kernels.cpp: images that are not allocated or empty,
+// sizes that would make a kernel reach outside an image or on which backends would disagree,
+// parameters no kernel can use) and throws slamperf::Error naming the kernel, the same message on
+// every backend; then it runs the backend's run<Kernel> (non-virtual interface), which may rely on
+// those checks.
 class Kernels : public SetKernels {
  public:
   virtual ~Kernels() = default;
@@ -78,28 +83,43 @@ class Kernels : public SetKernels {
   // Intensity in [0, 1] from 8-bit RGB (interleaved, rgb's size is 3 * width x height) and depth in
   // metres from millimetres, 0 outside [minDepth, maxDepth]; rgb and depthMm hold the frame as
   // uploaded.
-  virtual void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth,
-                          const DeviceImage<uint8_t>& rgb, const DeviceImage<uint16_t>& depthMm, float minDepth,
-                          float maxDepth) = 0;
+  void preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
+                  const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth);
   // The next coarser level: 2x2 means of intensity, of valid depths (out images are half size).
-  virtual void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
-                       const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) = 0;
+  void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut, const DeviceImage<float>& intensityIn,
+               const DeviceImage<float>& depthIn);
   // Intensity and depth gradients and the depth break of every pixel (dna_gradientPixel and
   // dna_depthBreakPixel).
-  virtual void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
-                         const DeviceImage<float>& depth) = 0;
+  void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity, const DeviceImage<float>& depth);
   // Residual and Jacobian of every reference pixel under warp (reference -> current camera).
-  virtual void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
-                         const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
-                         const DnaUncertainty& uncertainty) = 0;
+  void residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
+                 const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
+                 const DnaUncertainty& uncertainty);
   // Each pixel's robust weight under the whitening (dna_weightPixel).
-  virtual void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
-                       const DnaWhitening& whitening) = 0;
+  void weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual, const DnaWhitening& whitening);
   // One step of the scale estimate: the sums of dna_scaleTerms over the image.
-  virtual ScaleSums scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) = 0;
+  ScaleSums scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening);
   // The sums of dna_normalTerms over the image.
-  virtual NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
-                                          const DeviceImage<float>& weight, const DnaWhitening& whitening) = 0;
+  NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
+                                  const DeviceImage<float>& weight, const DnaWhitening& whitening);
+
+ protected:
+  // The backend's kernels, called with arguments the public calls have checked.
+  virtual void runPreprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth,
+                             const DeviceImage<uint8_t>& rgb, const DeviceImage<uint16_t>& depthMm, float minDepth,
+                             float maxDepth) = 0;
+  virtual void runPyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
+                          const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) = 0;
+  virtual void runGradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
+                            const DeviceImage<float>& depth) = 0;
+  virtual void runResiduals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian,
+                            const LevelImages& reference, const LevelImages& current, const DnaCamera& camera,
+                            const DnaWarp& warp, const DnaUncertainty& uncertainty) = 0;
+  virtual void runWeights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
+                          const DnaWhitening& whitening) = 0;
+  virtual ScaleSums runScale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) = 0;
+  virtual NormalEquations runNormalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
+                                             const DeviceImage<float>& weight, const DnaWhitening& whitening) = 0;
 };
 
 }  // namespace slamperf::dnaslam

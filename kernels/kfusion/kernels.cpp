@@ -26,8 +26,7 @@ bool readsInside(uint2 out, uint64_t step, uint2 in) {
 
 // The two images of a pixel-to-pixel kernel have one size.
 void requireSameSize(Kernel kernel, const char* a, uint2 aSize, const char* b, uint2 bSize) {
-  require(aSize.x == bSize.x && aSize.y == bSize.y, kernel, "{} {} and {} {} differ in size", a, sizeText(aSize), b,
-          sizeText(bSize));
+  slamperf::requireSameSize("kfusion", kKernels[kernel].name, a, aSize, b, bSize);
 }
 
 }  // namespace
