@@ -272,6 +272,7 @@ KernelSetDescriptor opencvRgbdSet() {
   set.params = odometryParams;
   set.checkParams = checkCombinations;
   set.datasetKind = "rgbd";
+  set.datasetDefaults = colourTrackingDatasetDefaults();  // the frames dnaslam reads (rgbd_input.h)
   set.start = [](const SetRunContext& c) { return std::make_unique<OdometryRun>(c); };
   set.ownBackend = "opencv";
   return set;

@@ -7,8 +7,8 @@
 //     stages, which stages count towards the computation time, and the set's own per-frame
 //     columns (flags such as kfusion's `integrated` are counted in summary.json);
 //   - its parameters (ParamSpecs, checked before anything runs; conditions across several of them
-//     in checkParams, also before) and the dataset kind it reads (datasets/dataset.h's kinds:
-//     "rgbd", ...);
+//     in checkParams, also before), the dataset kind it reads (datasets/dataset.h's kinds:
+//     "rgbd", ...) and the dataset options it reads by default (a spec's own options win);
 //   - `start`, which opens the dataset, makes the backend's kernels through the backend registry
 //     (backends/registry.h) and builds the pipeline: a SetRun that the driver then asks, frame by
 //     frame, to read and to process.
@@ -26,6 +26,7 @@
 
 #include "common/device.h"
 #include "common/params.h"
+#include "datasets/dataset.h"
 #include "profile.h"
 #include "trajectory.h"
 
@@ -87,6 +88,9 @@ struct KernelSetDescriptor {
   // as long as another); throws Error naming them, before the run folder is touched.
   std::function<void(const ParamSet&)> checkParams;
   std::string datasetKind;  // the kind of dataset it reads (datasets/dataset.h)
+  // Options added to every dataset spec of its runs that does not set them itself, where the
+  // spec's scheme takes them (withDefaultOptions), e.g. undistort=yes for tum: but not for raw:.
+  std::vector<DatasetOption> datasetDefaults;
   std::function<std::unique_ptr<SetRun>(const SetRunContext&)> start;
   // Empty for slamperf's sets, which run on the registry's backends. A peer's set (a program in
   // bench/ wrapping another library, added with addKernelSet) names the one backend it runs on,

@@ -8,6 +8,11 @@
 
 namespace slamperf {
 
+const std::vector<DatasetOption>& colourTrackingDatasetDefaults() {
+  static const std::vector<DatasetOption> defaults = {{"undistort", "yes"}, {"time", "colour"}};
+  return defaults;
+}
+
 RgbdInput::RgbdInput(const std::string& spec, const std::optional<Intrinsics>& cameraParam, RunReport& report,
                      std::ostream* console)
     : dataset_(openRgbdDataset(spec)) {
@@ -23,6 +28,8 @@ RgbdInput::RgbdInput(const std::string& spec, const std::optional<Intrinsics>& c
   camera_ = *camera;
   report.camera = camera;
   report.cameraSource = cameraParam ? "parameter camera" : dataset_->intrinsicsSource();
+  if (const std::string corrected = dataset_->distortionCorrection(); !corrected.empty())
+    report.cameraSource += "; " + corrected;
   if (console)
     *console << fmt::format("camera: fx {} fy {} cx {} cy {} ({})\n", camera_.fx, camera_.fy, camera_.cx,
                             camera_.cy, report.cameraSource)

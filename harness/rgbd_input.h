@@ -1,18 +1,25 @@
 // The input side of a set that reads an RGB-D stream: opens the dataset, settles the camera
 // (a set's `camera` parameter over the dataset's intrinsics), says on the console which camera is
-// in use and where it came from, and reads frames checked against the first frame's size. Every
-// RGB-D set's SetRun (kernel_set.h) reads through one, so they report their input alike.
+// in use, where it came from and whether the images' lens distortion was corrected, and reads
+// frames checked against the first frame's size. Every RGB-D set's SetRun (kernel_set.h) reads
+// through one, so they report their input alike.
 #pragma once
 
 #include <iosfwd>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "datasets/dataset.h"
 #include "kernel_set.h"
 
 namespace slamperf {
+
+// The dataset defaults of the sets that track on colour (dnaslam, and its peer opencv_rgbd):
+// frames corrected for lens distortion and stamped at their colour images' times, so that these
+// sets read the same frames.
+const std::vector<DatasetOption>& colourTrackingDatasetDefaults();
 
 class RgbdInput {
  public:

@@ -96,8 +96,10 @@ ResolvedRun resolveRun(const RunOptions& options) {
   if (const auto& check = kernelSet(set).checkParams) check(params);
   const std::string backend = lastSetting(options.backend, configs, &ConfigFile::backend, std::string());
   const std::string chosenBackend = chooseBackend(kernelSet(set), backend);
-  const std::string dataset =
-      lastSetting(options.dataset, configs, &ConfigFile::dataset, std::string("synthetic:room"));
+  // The spec as the set reads it: with the set's default options under the spec's own.
+  const std::string dataset = withDefaultOptions(
+      lastSetting(options.dataset, configs, &ConfigFile::dataset, std::string("synthetic:room")),
+      kernelSet(set).datasetDefaults);
   const std::optional<size_t> frames = lastCount(options.frames, configs, &ConfigFile::frames);
   if (frames && *frames == 0) throw Error("--frames: at least one frame is needed");
   const size_t warmup = lastCount(options.warmup, configs, &ConfigFile::warmup).value_or(0);

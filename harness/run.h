@@ -39,7 +39,8 @@ struct RunOptions {
 
 // The settings of a run after configs and the command line are merged and checked.
 struct ResolvedRun {
-  std::string set, backend, dataset;
+  std::string set, backend;
+  std::string dataset;  // the spec with the set's default options added (withDefaultOptions)
   std::optional<size_t> frames;
   size_t warmup = 0;
   std::vector<std::string> configs;

@@ -67,6 +67,7 @@ KernelSetDescriptor dnaslamSet() {
                            {"valid_fraction", ColumnSpec::real}});
   set.params = dnaslam::paramSpecs;
   set.datasetKind = "rgbd";
+  set.datasetDefaults = colourTrackingDatasetDefaults();  // undistort=yes, time=colour (rgbd_input.h)
   set.start = [](const SetRunContext& c) { return std::make_unique<DnaSlamRun>(c); };
   return set;
 }

@@ -97,6 +97,8 @@ KernelSetDescriptor kfusionSet() {
                            {"inlier_fraction", ColumnSpec::real}});
   set.params = kfusion::paramSpecs;
   set.datasetKind = "rgbd";
+  // No dataset defaults: kfusion reads depth only, as recorded, so its figures stay comparable with
+  // SLAMBench's, which ignores the lens distortion.
   set.start = [](const SetRunContext& c) { return std::make_unique<KFusionRun>(c); };
   return set;
 }

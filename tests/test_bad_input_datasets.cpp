@@ -482,15 +482,21 @@ TEST(BadInputCamera, MalformedCameraFileNamesFileAndLine) {
   writeTinyTum(dir);
   const std::string camera = dir / "camera.txt";
   const std::pair<std::string, std::string> cases[] = {
-      {"# fx fy cx cy\n500 501 300\n", ":2: expected 'fx fy cx cy', found '500 501 300'"},
-      {"500 501 300 200 7\n", ":1: expected 'fx fy cx cy', found '500 501 300 200 7'"},
-      {"500 501 300 nan\n", ":1: expected 'fx fy cx cy', found '500 501 300 nan'"},
-      {"500 five 300 200\n", ":1: expected 'fx fy cx cy', found '500 five 300 200'"},
+      {"# fx fy cx cy\n500 501 300\n", ":2: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 501 300'"},
+      {"500 501 300 200 7\n", ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 501 300 200 7'"},
+      {"500 501 300 200 0.1 0.2 0 0\n",
+       ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 501 300 200 0.1 0.2 0 0'"},
+      {"500 501 300 200 0.1 0.2 0 0 0 0\n",
+       ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 501 300 200 0.1 0.2 0 0 0 0'"},
+      {"500 501 300 nan\n", ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 501 300 nan'"},
+      {"500 501 300 200 0.1 0.2 0 x 0\n",
+       ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 501 300 200 0.1 0.2 0 x 0'"},
+      {"500 five 300 200\n", ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '500 five 300 200'"},
       {"0 501 300 200\n", ":1: focal lengths must be positive, found fx 0 fy 501"},
       {"500 501 300 200\n\n500 501 300 200\n",
        ":3: a second camera line (line 1 was the first); the file holds one "
-       "line 'fx fy cx cy'"},
-      {"# only a comment\n", ": holds no camera line; expected one line 'fx fy cx cy'"},
+       "line 'fx fy cx cy [k1 k2 p1 p2 k3]'"},
+      {"# only a comment\n", ": holds no camera line; expected one line 'fx fy cx cy [k1 k2 p1 p2 k3]'"},
   };
   for (const auto& [text, message] : cases) {
     writeText(camera, text);
@@ -533,8 +539,51 @@ TEST(DatasetsCamera, BinaryPrintsTheCameraAndRecordsWhereItCameFrom) {
   writeText(dir / "camera.txt", "60 61 31.5\n");
   o = runWith("");
   EXPECT_EQ(o.exitCode, 2);
-  EXPECT_EQ(o.err,
-            "slamperf: error: " + (dir / "camera.txt") + ":1: expected 'fx fy cx cy', found '60 61 31.5'\n");
+  EXPECT_EQ(o.err, "slamperf: error: " + (dir / "camera.txt") +
+                       ":1: expected 'fx fy cx cy [k1 k2 p1 p2 k3]', found '60 61 31.5'\n");
+}
+
+// A set that declares undistort=yes and time=colour (dnaslam) reads a folder whose camera has lens
+// distortion corrected, says so on the camera line and records the spec with its options; kfusion
+// declares no defaults and reads the same folder as recorded.
+TEST(DatasetsCamera, BinaryRecordsTheSetsDatasetDefaultsAndTheCorrection) {
+  TempDir dir("tiny_distorted");
+  writeTinyTum(dir, kRunSize);
+  writeText(dir / "camera.txt", "60 61 31.5 23.5 0.01 -0.002 0 0 0\n");
+  const std::string run = dir / "run";
+  auto runSet = [&](const std::string& set, const std::string& spec) {
+    const char* small =
+        set == "kfusion" ? "--param volume.resolution=32" : "--param pyramid.levels=3 --param iterations=5";
+    return runSlamperf(fmt::format("run {} --backend cpp --frames 2 --dataset {} --out {} --force {}", set,
+                                   quoted(spec), quoted(run), small),
+                       dir);
+  };
+  auto firstLine = [](const std::string& text) { return text.substr(0, text.find('\n')); };
+  const std::string camera = "camera: fx 60 fy 61 cx 31.5 cy 23.5 (" + (dir / "camera.txt");
+  const std::string corrected = "; lens distortion corrected: k1 0.01 k2 -0.002 p1 0 p2 0 k3 0";
+
+  Outcome o = runSet("dnaslam", tumSpec(dir));
+  ASSERT_EQ(o.exitCode, 0) << o.err;
+  EXPECT_EQ(firstLine(o.out), camera + corrected + ")");
+  nlohmann::json dataset = readSummary(run)["dataset"];
+  EXPECT_EQ(dataset["spec"], tumSpec(dir) + ",undistort=yes,time=colour");
+  EXPECT_EQ(dataset["camera"]["source"], (dir / "camera.txt") + corrected);
+  EXPECT_NE(dataset["description"].get<std::string>().find("lens distortion corrected, colour times"),
+            std::string::npos)
+      << dataset["description"];
+
+  o = runSet("dnaslam", tumSpec(dir) + ",undistort=no");  // the spec's own option wins
+  ASSERT_EQ(o.exitCode, 0) << o.err;
+  EXPECT_EQ(firstLine(o.out), camera + ")");
+  EXPECT_EQ(readSummary(run)["dataset"]["spec"], tumSpec(dir) + ",undistort=no,time=colour");
+
+  o = runSet("kfusion", tumSpec(dir));
+  ASSERT_EQ(o.exitCode, 0) << o.err;
+  EXPECT_EQ(firstLine(o.out), camera + ")");
+  dataset = readSummary(run)["dataset"];
+  EXPECT_EQ(dataset["spec"], tumSpec(dir));
+  EXPECT_NE(dataset["description"].get<std::string>().find("lens distortion not corrected"), std::string::npos)
+      << dataset["description"];
 }
 
 }  // namespace

@@ -585,6 +585,371 @@ TEST(TumDataset, DepthOfAnotherSizeNamesTheFile) {
   expectErrorContaining([&] { dataset->next(frame); }, {"depth.txt:5", "depth/1.png", "10x6", "8x6"});
 }
 
+// ---- TUM options: undistort, time; camera.txt's distortion -------------------------------------
+
+TEST(DatasetOptions, TheTrailingKeyValuePartsAreTheOptions) {
+  std::string head;
+  std::vector<DatasetOption> options = splitTrailingOptions("room,frames=3,noise=none", head);
+  EXPECT_EQ(head, "room");
+  ASSERT_EQ(options.size(), 2u);
+  EXPECT_EQ(options[0].key, "frames");
+  EXPECT_EQ(options[0].value, "3");
+  EXPECT_EQ(options[1].key, "noise");
+  EXPECT_EQ(options[1].value, "none");
+  options = splitTrailingOptions("/data/a,b/seq,time=colour", head);  // a folder name may hold commas
+  EXPECT_EQ(head, "/data/a,b/seq");
+  ASSERT_EQ(options.size(), 1u);
+  EXPECT_EQ(options[0].key, "time");
+  EXPECT_TRUE(splitTrailingOptions("/data/a,b", head).empty());
+  EXPECT_EQ(head, "/data/a,b");
+  EXPECT_TRUE(splitTrailingOptions("", head).empty());
+  EXPECT_EQ(head, "");
+}
+
+TEST(DatasetOptions, DefaultsFillWhatTheSpecLeavesWhereItsSchemeTakesThem) {
+  const std::vector<DatasetOption> defaults = {{"undistort", "yes"}, {"time", "colour"}};
+  EXPECT_EQ(withDefaultOptions("tum:/d", defaults), "tum:/d,undistort=yes,time=colour");
+  EXPECT_EQ(withDefaultOptions("tum:/d,time=depth", defaults), "tum:/d,time=depth,undistort=yes");
+  EXPECT_EQ(withDefaultOptions("tum:/d,undistort=no,time=depth", defaults), "tum:/d,undistort=no,time=depth");
+  EXPECT_EQ(withDefaultOptions("tum:/a,b", defaults), "tum:/a,b,undistort=yes,time=colour");
+  // Kinds that do not take them: left as they are, so the defaults never break them.
+  EXPECT_EQ(withDefaultOptions("synthetic:room,frames=3", defaults), "synthetic:room,frames=3");
+  EXPECT_EQ(withDefaultOptions("raw:/d/seq.raw", defaults), "raw:/d/seq.raw");
+  EXPECT_EQ(withDefaultOptions("kitti:/d", defaults), "kitti:/d");
+  EXPECT_EQ(withDefaultOptions("tum:/d", {}), "tum:/d");
+  // A default synthetic: takes, on the bare scheme.
+  const std::string noisy = withDefaultOptions("synthetic", {{"noise", "tof"}, {"undistort", "yes"}});
+  EXPECT_EQ(noisy, "synthetic:,noise=tof");
+  EXPECT_NE(openRgbdDataset(noisy + ",frames=1")->description().find("room (1 frames, 640x480, noise tof"),
+            std::string::npos);
+  EXPECT_EQ(datasetOptionKeys("tum"), (std::vector<std::string>{"undistort", "time"}));
+  EXPECT_TRUE(datasetOptionKeys("raw").empty());
+  // Every key a scheme says it takes opens.
+  TempDir dir("keys_fr3");
+  writeTinyTum(dir);
+  const std::string tum = "tum:" + dir.path().string();
+  EXPECT_NO_THROW(openRgbdDataset(tum + ",undistort=yes,time=colour"));
+  EXPECT_NO_THROW(openRgbdDataset("synthetic:room,frames=1,noise=none,seed=2,width=16,height=16"));
+  EXPECT_EQ(syntheticOptionKeys(), (std::vector<std::string>{"frames", "noise", "seed", "width", "height"}));
+}
+
+TEST(TumDataset, BadOptionsNameTheValidChoices) {
+  TempDir dir("options_fr1");
+  writeTinyTum(dir);
+  const std::string tum = "tum:" + dir.path().string();
+  expectErrorContaining([&] { openRgbdDataset(tum + ",undistort=maybe"); },
+                        {tum + ",undistort=maybe: unknown undistort 'maybe'; valid: yes, no"});
+  expectErrorContaining([&] { openRgbdDataset(tum + ",time=rgb"); },
+                        {tum + ",time=rgb: unknown time 'rgb'; valid: depth, colour"});
+  expectErrorContaining([&] { openRgbdDataset(tum + ",colour=yes,time=depth"); },
+                        {"unknown option 'colour'; valid keys: undistort (yes|no), time (depth|colour)"});
+  // An option without a value reads as part of the folder's name; the message says how options go.
+  expectErrorContaining([&] { openRgbdDataset(tum + ",undistort"); },
+                        {tum + ",undistort: directory does not exist", "key=value", "undistort (yes|no)"});
+  expectErrorContaining([] { openRgbdDataset("tum:,time=colour"); }, {"tum:,time=colour", "names no directory"});
+  // A user's own option that the kind does not take stays an error.
+  expectErrorContaining([] { openRgbdDataset("synthetic:room,undistort=yes"); }, {"unknown option 'undistort'"});
+}
+
+TEST(TumDataset, FolderNameWithCommasOpensWithAndWithoutOptions) {
+  TempDir dir("a,b_fr3");
+  writeTinyTum(dir);
+  const std::string tum = "tum:" + dir.path().string();
+  EXPECT_EQ(*openRgbdDataset(tum)->frameCount(), 4u);
+  EXPECT_EQ(*openRgbdDataset(tum + ",time=colour")->frameCount(), 4u);
+  EXPECT_EQ(*openRgbdDataset(withDefaultOptions(tum, {{"undistort", "yes"}}))->frameCount(), 4u);
+}
+
+// writeTinyTum's rgb images are 10 ms after their depth images.
+TEST(TumDataset, ColourTimeStampsFramesAndLooksUpGroundTruthThere) {
+  TempDir dir("colour_time");
+  writeTinyTum(dir);
+  auto dataset = openRgbdDataset("tum:" + dir.path().string() + ",time=colour");
+  EXPECT_NE(dataset->description().find("colour times"), std::string::npos) << dataset->description();
+  const std::vector<RgbdFrame> frames = readAll(*dataset);
+  ASSERT_EQ(frames.size(), 4u);
+  const int depthIndex[] = {0, 1, 3, 4};
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const int i = depthIndex[f];
+    EXPECT_NEAR(frames[f].timestamp, 100 + i / 30.0 + 0.01, 1e-6) << "rgb.txt's time of rgb " << i;
+    EXPECT_EQ(frames[f].depthMm[3], 1000 + 100 * i);
+    EXPECT_EQ(frames[f].rgb[0], i);
+    EXPECT_EQ(frames[f].hasGroundTruth, i != 4) << "depth " << i;
+    if (frames[f].hasGroundTruth) {
+      // Depth 0 (t = 100) gets the pose of 100.01, not 100.00's as with time=depth; the poses end
+      // at 100.10.
+      const double nearest = std::min(std::round((frames[f].timestamp - 100) * 100) / 100, 0.1);
+      EXPECT_NEAR(frames[f].groundTruth.translation().x(), nearest, 1e-9) << "depth " << i;
+    }
+  }
+  EXPECT_NEAR(frames[0].groundTruth.translation().x(), 0.01, 1e-9);
+
+  // associations.txt: its rgb column's times, in either column order.
+  TempDir icl("icl_colour_time");
+  fs::create_directories(icl.path() / "rgb");
+  fs::create_directories(icl.path() / "depth");
+  for (int i = 0; i < 2; ++i) {
+    writeTinyDepth(icl / ("depth/" + std::to_string(i) + ".png"), i);
+    writeTinyRgb(icl / ("rgb/" + std::to_string(i) + ".png"), i);
+  }
+  writeText(icl / "associations.txt", "1.0 depth/0.png 0.99 rgb/0.png\n1.98 rgb/1.png 2.0 depth/1.png\n");
+  const std::vector<RgbdFrame> associated = readAll(*openRgbdDataset("tum:" + icl.path().string() + ",time=colour"));
+  ASSERT_EQ(associated.size(), 2u);
+  EXPECT_DOUBLE_EQ(associated[0].timestamp, 0.99);
+  EXPECT_DOUBLE_EQ(associated[1].timestamp, 1.98);
+  EXPECT_DOUBLE_EQ(readAll(*openRgbdDataset("tum:" + icl.path().string()))[1].timestamp, 2.0);
+}
+
+// Two depth frames nearest to one rgb frame would share its time: the nearer pair is kept.
+TEST(TumDataset, ColourTimeKeepsTheNearerOfTwoFramesSharingAnRgbImage) {
+  TempDir dir("shared_rgb");
+  fs::create_directories(dir.path() / "rgb");
+  fs::create_directories(dir.path() / "depth");
+  for (int i = 0; i < 3; ++i) writeTinyDepth(dir / ("depth/" + std::to_string(i) + ".png"), i);
+  for (int i = 0; i < 2; ++i) writeTinyRgb(dir / ("rgb/" + std::to_string(i) + ".png"), i);
+  // Depth 1 (10.033) and depth 2 (10.066) are both nearest to rgb 1 (10.050); depth 2 is nearer.
+  writeText(dir / "depth.txt", "10.000 depth/0.png\n10.033 depth/1.png\n10.066 depth/2.png\n");
+  writeText(dir / "rgb.txt", "10.010 rgb/0.png\n10.050 rgb/1.png\n");
+  const std::string tum = "tum:" + dir.path().string();
+  EXPECT_EQ(readAll(*openRgbdDataset(tum)).size(), 3u) << "time=depth: an rgb frame may serve two";
+  auto dataset = openRgbdDataset(tum + ",time=colour");
+  EXPECT_EQ(*dataset->frameCount(), 2u);
+  EXPECT_NE(dataset->description().find("1 depth frames sharing an rgb image with a nearer one skipped"),
+            std::string::npos)
+      << dataset->description();
+  const std::vector<RgbdFrame> frames = readAll(*dataset);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_DOUBLE_EQ(frames[0].timestamp, 10.010);
+  EXPECT_DOUBLE_EQ(frames[1].timestamp, 10.050);
+  EXPECT_EQ(frames[1].depthMm[3], 1200) << "depth 2's image";
+  EXPECT_EQ(frames[1].rgb[0], 1);
+}
+
+TEST(TumDataset, CameraFileHoldsFourOrNineNumbers) {
+  TempDir dir("fr1_camera_file");
+  writeTinyTum(dir);
+  const std::string file = dir / "camera.txt";
+  writeText(file, "500 501 300 200\n");
+  CameraFile camera = readCameraFile(file);
+  EXPECT_FLOAT_EQ(camera.intrinsics.fx, 500);
+  EXPECT_FLOAT_EQ(camera.intrinsics.cy, 200);
+  EXPECT_TRUE(camera.distortion.isZero());
+  // The file's camera replaces the folder name's, distortion included: none to correct here.
+  const std::string tum = "tum:" + dir.path().string() + ",undistort=yes";
+  EXPECT_EQ(openRgbdDataset(tum)->distortionCorrection(), "");
+
+  writeText(file, "# fx fy cx cy k1 k2 p1 p2 k3\n500 501 300 200 0.1 -0.2 0.003 -0.004 0.5\n");
+  camera = readCameraFile(file);
+  EXPECT_FLOAT_EQ(camera.intrinsics.fy, 501);
+  EXPECT_DOUBLE_EQ(camera.distortion.k1, 0.1);
+  EXPECT_DOUBLE_EQ(camera.distortion.k2, -0.2);
+  EXPECT_DOUBLE_EQ(camera.distortion.p1, 0.003);
+  EXPECT_DOUBLE_EQ(camera.distortion.p2, -0.004);
+  EXPECT_DOUBLE_EQ(camera.distortion.k3, 0.5);
+  EXPECT_EQ(openRgbdDataset(tum)->distortionCorrection(),
+            "lens distortion corrected: k1 0.1 k2 -0.2 p1 0.003 p2 -0.004 k3 0.5");
+}
+
+// A 640x480 frame of depth blocks and a colour gradient; depth in TUM's units (5 per mm).
+void writePatternTum(const TempDir& dir) {
+  const uint2 size{640, 480};
+  fs::create_directories(dir.path() / "rgb");
+  fs::create_directories(dir.path() / "depth");
+  std::vector<uint16_t> depth(size_t(size.x) * size.y);
+  std::vector<uint8_t> rgb(depth.size() * 3);
+  for (unsigned v = 0; v < size.y; ++v)
+    for (unsigned u = 0; u < size.x; ++u) {
+      const size_t i = size_t(v) * size.x + u;
+      depth[i] = uint16_t(5 * (((u / 16 + v / 16) % 3) * 700));  // 0, 700, 1400 mm
+      rgb[3 * i] = uint8_t(u * 255 / 639), rgb[3 * i + 1] = uint8_t(v * 255 / 479), rgb[3 * i + 2] = 90;
+    }
+  writeDepthPng(dir / "depth/0.png", depth.data(), size);
+  writePng(dir / "rgb/0.png", rgb.data(), size, 3);
+  writeText(dir / "depth.txt", "1.0 depth/0.png\n");
+  writeText(dir / "rgb.txt", "1.0 rgb/0.png\n");
+}
+
+TEST(TumDataset, UndistortRemapsColourAndDepthWithTheCamerasDistortion) {
+  TempDir fr1("fr1_pattern");
+  writePatternTum(fr1);
+  const std::string tum = "tum:" + fr1.path().string();
+  RgbdFrame recorded, corrected;
+  ASSERT_TRUE(openRgbdDataset(tum)->next(recorded));
+  auto dataset = openRgbdDataset(tum + ",undistort=yes");
+  ASSERT_TRUE(dataset->next(corrected));
+  EXPECT_EQ(dataset->distortionCorrection(),
+            "lens distortion corrected: k1 0.2624 k2 -0.9531 p1 -0.0054 p2 0.0026 k3 1.1633");
+  EXPECT_NE(dataset->description().find("lens distortion corrected"), std::string::npos);
+  EXPECT_EQ(openRgbdDataset(tum + ",undistort=no")->distortionCorrection(), "");
+  EXPECT_NE(openRgbdDataset(tum)->description().find("lens distortion not corrected"), std::string::npos);
+  // TUM's published freiburg1 calibration, as dataset.h states it.
+  const UndistortMap map({640, 480}, {517.3f, 516.5f, 318.6f, 255.3f}, {0.2624, -0.9531, -0.0054, 0.0026, 1.1633});
+  std::vector<uint16_t> depth;
+  std::vector<uint8_t> rgb;
+  map.remapDepth(recorded.depthMm, depth);
+  map.remapColour(recorded.rgb, rgb);
+  EXPECT_EQ(corrected.depthMm, depth);
+  EXPECT_EQ(corrected.rgb, rgb);
+  EXPECT_NE(corrected.depthMm, recorded.depthMm);
+  EXPECT_EQ(corrected.depthSize.x, 640u);
+  EXPECT_EQ(corrected.rgbSize.y, 480u);
+
+  TempDir fr2("rgbd_dataset_freiburg2_xyz"), fr3("rgbd_dataset_freiburg3_office");
+  writeTinyTum(fr2);
+  writeTinyTum(fr3);
+  EXPECT_EQ(openRgbdDataset("tum:" + fr2.path().string() + ",undistort=yes")->distortionCorrection(),
+            "lens distortion corrected: k1 0.2312 k2 -0.7849 p1 -0.0033 p2 -0.0001 k3 0.9172");
+  // freiburg3's images are undistorted already: read as recorded.
+  auto undistorted = openRgbdDataset("tum:" + fr3.path().string() + ",undistort=yes");
+  EXPECT_EQ(undistorted->distortionCorrection(), "");
+  const std::vector<RgbdFrame> a = readAll(*undistorted), b = readAll(*openRgbdDataset("tum:" + fr3.path().string()));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].depthMm, b[i].depthMm);
+    EXPECT_EQ(a[i].rgb, b[i].rgb);
+  }
+}
+
+// ---- lens distortion ---------------------------------------------------------------------------
+
+// Each term of the OpenCV model on its own, by hand.
+TEST(LensDistortion, ForwardModelTermByTerm) {
+  auto distorted = [](LensDistortion d, double x, double y) {
+    double xd = 0, yd = 0;
+    d.distort(x, y, xd, yd);
+    return std::pair<double, double>(xd, yd);
+  };
+  LensDistortion d;
+  EXPECT_EQ(distorted(d, 0.3, -0.2), std::make_pair(0.3, -0.2));
+  d = {};
+  d.k1 = 0.1;  // r^2 = 0.25: x (1 + 0.025)
+  EXPECT_NEAR(distorted(d, 0.5, 0).first, 0.5125, 1e-15);
+  d = {};
+  d.k2 = 0.1;  // r^4 = 0.0625
+  EXPECT_NEAR(distorted(d, 0.5, 0).first, 0.503125, 1e-15);
+  d = {};
+  d.k3 = 0.1;  // r^6 = 0.015625
+  EXPECT_NEAR(distorted(d, 0.5, 0).first, 0.50078125, 1e-15);
+  d = {};
+  d.p1 = 0.01;  // x + 2 p1 x y, y + p1 (r^2 + 2 y^2), at (0.2, 0.1): r^2 = 0.05
+  EXPECT_NEAR(distorted(d, 0.2, 0.1).first, 0.2004, 1e-15);
+  EXPECT_NEAR(distorted(d, 0.2, 0.1).second, 0.1007, 1e-15);
+  d = {};
+  d.p2 = 0.01;  // x + p2 (r^2 + 2 x^2), y + 2 p2 x y
+  EXPECT_NEAR(distorted(d, 0.2, 0.1).first, 0.2013, 1e-15);
+  EXPECT_NEAR(distorted(d, 0.2, 0.1).second, 0.1004, 1e-15);
+}
+
+const Intrinsics kFr1Camera{517.3f, 516.5f, 318.6f, 255.3f};
+const LensDistortion kFr1Distortion{0.2624, -0.9531, -0.0054, 0.0026, 1.1633};
+
+// The map holds the forward model of each pixel's ray; undistorting that position back (by
+// iteration, as OpenCV's undistortPoints) gives the pixel again.
+TEST(UndistortMap, EachPixelsSourceIsItsDistortedRayAndUndistortsBackToIt) {
+  const UndistortMap map({640, 480}, kFr1Camera, kFr1Distortion);
+  const Intrinsics& k = kFr1Camera;
+  double worstForward = 0, worstBack = 0;
+  for (unsigned v = 0; v < 480; v += 20) {
+    for (unsigned u = 0; u < 640; u += 20) {
+      double xd = 0, yd = 0;
+      kFr1Distortion.distort((u - k.cx) / k.fx, (v - k.cy) / k.fy, xd, yd);
+      const float2 s = map.source(u, v);
+      worstForward = std::max({worstForward, std::abs(s.x - (k.fx * xd + k.cx)), std::abs(s.y - (k.fy * yd + k.cy))});
+      // Back: the ray (x, y) whose distortion lands on s.
+      const double tx = (s.x - k.cx) / k.fx, ty = (s.y - k.cy) / k.fy;
+      double x = tx, y = ty;
+      for (int i = 0; i < 100; ++i) {
+        double dx = 0, dy = 0;
+        kFr1Distortion.distort(x, y, dx, dy);
+        x += tx - dx;
+        y += ty - dy;
+      }
+      worstBack = std::max({worstBack, std::abs(k.fx * x + k.cx - u), std::abs(k.fy * y + k.cy - v)});
+    }
+  }
+  EXPECT_LT(worstForward, 0.01);
+  EXPECT_LT(worstBack, 0.01);
+  // Near the corners the distorted ray falls outside the recorded image.
+  EXPECT_LT(map.source(0, 0).x, 0);
+}
+
+// Bright spots recorded where the lens puts a grid of pixels' rays come out on those pixels.
+TEST(UndistortMap, ColourFeaturesLandWhereThePinholeCameraSeesThem) {
+  const uint2 size{640, 480};
+  const Intrinsics& k = kFr1Camera;
+  std::vector<uint8_t> recorded(size_t(size.x) * size.y * 3, 0);
+  for (size_t i = 2; i < recorded.size(); i += 3) recorded[i] = 200;  // a constant channel
+  const unsigned us[] = {60, 200, 320, 450, 580}, vs[] = {50, 240, 430};
+  const double sigma = 1.5;
+  for (unsigned v : vs)
+    for (unsigned u : us) {
+      double xd = 0, yd = 0;
+      kFr1Distortion.distort((u - k.cx) / k.fx, (v - k.cy) / k.fy, xd, yd);
+      const double su = k.fx * xd + k.cx, sv = k.fy * yd + k.cy;
+      for (int y = int(sv) - 6; y <= int(sv) + 6; ++y)
+        for (int x = int(su) - 6; x <= int(su) + 6; ++x) {
+          const double r2 = (x - su) * (x - su) + (y - sv) * (y - sv);
+          const double value = 250 * std::exp(-r2 / (2 * sigma * sigma));
+          recorded[(size_t(y) * size.x + size_t(x)) * 3] = uint8_t(std::lround(value));
+        }
+    }
+  const UndistortMap map(size, k, kFr1Distortion);
+  std::vector<uint8_t> corrected;
+  map.remapColour(recorded, corrected);
+  ASSERT_EQ(corrected.size(), recorded.size());
+  auto at = [&](unsigned u, unsigned v, int c) { return corrected[(size_t(v) * size.x + u) * 3 + c]; };
+  for (unsigned v : vs)
+    for (unsigned u : us) {
+      double sum = 0, su = 0, sv = 0;
+      unsigned brightest = 0, bu = 0, bv = 0;
+      for (unsigned y = v - 4; y <= v + 4; ++y)
+        for (unsigned x = u - 4; x <= u + 4; ++x) {
+          const unsigned value = at(x, y, 0);
+          if (value > brightest) brightest = value, bu = x, bv = y;
+          sum += value, su += value * double(x), sv += value * double(y);
+        }
+      EXPECT_EQ(bu, u) << "spot at (" << u << ", " << v << ")";
+      EXPECT_EQ(bv, v) << "spot at (" << u << ", " << v << ")";
+      EXPECT_NEAR(su / sum, u, 0.05) << "spot at (" << u << ", " << v << ")";
+      EXPECT_NEAR(sv / sum, v, 0.05) << "spot at (" << u << ", " << v << ")";
+      EXPECT_EQ(at(u, v, 1), 0);
+      EXPECT_EQ(at(u, v, 2), 200) << "a constant stays constant";
+    }
+  EXPECT_EQ(at(0, 0, 2), 0) << "the corner's ray falls outside the recorded image: black";
+}
+
+// Depth is the nearest recorded pixel's, never a blend: only recorded values appear, 0 included.
+TEST(UndistortMap, DepthIsTheNearestRecordedValue) {
+  const uint2 size{640, 480};
+  const uint16_t values[] = {0, 700, 1234, 4321};
+  std::mt19937 random(5);
+  std::vector<uint16_t> recorded(size_t(size.x) * size.y);
+  std::vector<uint16_t> blocks(size_t(size.x / 8) * (size.y / 8));
+  for (uint16_t& b : blocks) b = values[random() % 4];
+  for (unsigned v = 0; v < size.y; ++v)
+    for (unsigned u = 0; u < size.x; ++u)
+      recorded[size_t(v) * size.x + u] = blocks[size_t(v / 8) * (size.x / 8) + u / 8];
+  const UndistortMap map(size, kFr1Camera, kFr1Distortion);
+  std::vector<uint16_t> corrected;
+  map.remapDepth(recorded, corrected);
+  ASSERT_EQ(corrected.size(), recorded.size());
+  size_t count[4] = {};
+  for (unsigned v = 0; v < size.y; ++v)
+    for (unsigned u = 0; u < size.x; ++u) {
+      const uint16_t d = corrected[size_t(v) * size.x + u];
+      const auto found = std::find(std::begin(values), std::end(values), d);
+      ASSERT_NE(found, std::end(values)) << d << " at (" << u << ", " << v << ") was not recorded";
+      ++count[found - std::begin(values)];
+      const float2 s = map.source(u, v);
+      const bool inside = s.x >= 0 && s.y >= 0 && s.x <= size.x - 1 && s.y <= size.y - 1;
+      const uint16_t nearest =
+          inside ? recorded[size_t(std::lround(s.y)) * size.x + size_t(std::lround(s.x))] : uint16_t(0);
+      ASSERT_EQ(d, nearest) << "at (" << u << ", " << v << ")";
+    }
+  for (size_t i = 0; i < 4; ++i) EXPECT_GT(count[i], 10000u) << values[i];
+  EXPECT_EQ(corrected[0], 0) << "outside the recorded image: no reading";
+}
+
 // ---- SLAMBench .raw ----------------------------------------------------------------------------
 
 TEST(RawDataset, RoundTripsThreeFrames) {

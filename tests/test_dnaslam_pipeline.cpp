@@ -6,16 +6,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-#include <string_view>
 #include <vector>
 
-#include "datasets/list_file.h"
+#include "datasets/dataset.h"
 #include "dnaslam_sequence.h"
+#include "kernel_set.h"
 #include "metrics.h"
 
 namespace slamperf::dnaslam {
@@ -106,48 +105,27 @@ std::string dataFolder() {
   return std::string(SLAMPERF_SOURCE_DIR) + "/../shared/data";
 }
 
-// The run's poses stamped with their colour images' times (each frame's nearest rgb.txt entry, as
-// the reader pairs them) instead of the depth images'.
-Trajectory atColourTimes(const Trajectory& estimate, const std::string& sequence) {
-  std::vector<double> rgb;
-  forEachDataLine(sequence + "/rgb.txt", [&](const std::vector<std::string_view>& fields, size_t) {
-    double time = 0;
-    if (parseNumber(fields[0], time)) rgb.push_back(time);
-  });
-  Trajectory out = estimate;
-  for (StampedPose& p : out) {
-    const auto after = std::lower_bound(rgb.begin(), rgb.end(), p.time);
-    double best = after != rgb.end() ? *after : rgb.back();
-    if (after != rgb.begin() && std::fabs(*(after - 1) - p.time) < std::fabs(best - p.time)) best = *(after - 1);
-    p.time = best;
-  }
-  return out;
-}
-
 // TUM fr1_rpy (250 frames at 640x480, fast rotations) with dna and Kinect v1's depth noise, which
-// grows with the square of depth (dna.sigma2). The targets are 0.035 m/s and 2.0 deg/s (OpenCV's
-// RgbdOdometry: 0.037 m/s, 2.73 deg/s). Measured on 2026-12-21: 0.0361 m/s, 2.31 deg/s with the
-// depth images' times, as runs report them; 1.96 deg/s with the colour images' (stamped 7 ms,
-// up to 14 ms, before the depth ones, and the rotation follows the colour); 0.031 m/s on frames
-// undistorted with freiburg1's lens distortion, which the reader ignores (docs/PERFORMANCE.md).
-// The translation target is not met on the distorted frames.
+// grows with the square of depth (dna.sigma2), read as the dnaslam set reads it: with its dataset
+// defaults undistort=yes (freiburg1's lens distortion corrected) and time=colour (poses stamped at
+// the colour images' times, 7 ms and up to 14 ms before the depth ones: the photometric term drives
+// the rotation). The targets are 0.035 m/s and 2.0 deg/s (OpenCV's RgbdOdometry on the same frames:
+// 0.0424 m/s, 2.27 deg/s). Measured on 2026-12-21: 0.0318 m/s, 1.95 deg/s; undistort=no 0.0365 m/s,
+// 1.96 deg/s; time=depth 0.0315 m/s, 2.28 deg/s; both off (as recorded) 0.0361 m/s, 2.31 deg/s.
 TEST(DnaSlamRealData, TumFr1RpyDrift) {
   const std::string sequence = dataFolder() + "/tum/fr1_rpy_250";
   if (!std::filesystem::exists(sequence + "/rgb.txt"))  // the GPU machine's copy has depth only
     GTEST_SKIP() << "real data absent: " << sequence << "/rgb.txt (set SLAMPERF_DATA to the shared data folder)";
-  const SequenceRun run = runSequence("cpp", "tum:" + sequence, {{"weighting", "dna"}, {"dna.sigma2", "0.002"}});
+  const std::string spec = withDefaultOptions("tum:" + sequence, kernelSet("dnaslam").datasetDefaults);
+  ASSERT_EQ(spec, "tum:" + sequence + ",undistort=yes,time=colour");
+  const SequenceRun run = runSequence("cpp", spec, {{"weighting", "dna"}, {"dna.sigma2", "0.002"}});
   ASSERT_EQ(run.status.size(), 250u);
   EXPECT_EQ(run.tracked(), 250u);
   const RpeResult r = relativePoseError(run.groundTruth, run.estimate, 1.0);
-  // Against the whole ground truth (100 Hz), so that the colour times find their own poses.
-  const RpeResult colour = relativePoseError(readTumTrajectory(sequence + "/groundtruth.txt"),
-                                             atColourTimes(run.estimate, sequence), 1.0, 0.006);
-  std::printf("[ dnaslam ] fr1_rpy_250, dna: RPE %.4f m/s, %.3f deg/s (at the colour images' times %.4f m/s, "
-              "%.3f deg/s); %.1f ms/frame\n",
-              r.translation.rmse, r.rotation.rmse, colour.translation.rmse, colour.rotation.rmse, run.msPerFrame);
-  EXPECT_LE(r.translation.rmse, 0.037);
-  EXPECT_LE(r.rotation.rmse, 2.4);
-  EXPECT_LE(colour.rotation.rmse, 2.0);
+  std::printf("[ dnaslam ] fr1_rpy_250, dna: RPE %.4f m/s, %.3f deg/s; %.1f ms/frame\n", r.translation.rmse,
+              r.rotation.rmse, run.msPerFrame);
+  EXPECT_LE(r.translation.rmse, 0.035);
+  EXPECT_LE(r.rotation.rmse, 2.0);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "config.h"
 #include "datasets/dataset.h"
 #include "image_io.h"
+#include "kernel_set.h"
 #include "profile.h"
 #include "registry.h"
 #include "report.h"
@@ -174,6 +175,31 @@ TEST(ResolveRun, CommandLineOverConfigsOverDefaults) {
   RunOptions bare;
   EXPECT_EQ(resolveRun(bare).backend, bestBackend("kfusion"));
   EXPECT_FALSE(resolveRun(bare).frames.has_value());
+}
+
+// A set's dataset defaults apply under the spec's own options, and only where its scheme takes them.
+TEST(ResolveRun, TheSetsDatasetDefaultsApplyUnderTheSpecsOwnOptions) {
+  auto resolved = [](const std::string& set, const std::string& dataset) {
+    RunOptions options;
+    options.set = set;
+    options.backend = "cpp";
+    options.dataset = dataset;
+    return resolveRun(options).dataset;
+  };
+  EXPECT_EQ(resolved("dnaslam", "tum:/data/fr1"), "tum:/data/fr1,undistort=yes,time=colour");
+  EXPECT_EQ(resolved("dnaslam", "tum:/data/fr1,undistort=no"), "tum:/data/fr1,undistort=no,time=colour");
+  EXPECT_EQ(resolved("dnaslam", "tum:/data/fr1,time=depth,undistort=no"), "tum:/data/fr1,time=depth,undistort=no");
+  EXPECT_EQ(resolved("dnaslam", "synthetic:room,frames=3"), "synthetic:room,frames=3");
+  EXPECT_EQ(resolved("dnaslam", "raw:/data/seq.raw"), "raw:/data/seq.raw");
+  EXPECT_EQ(resolved("kfusion", "tum:/data/fr1"), "tum:/data/fr1") << "kfusion reads the frames as recorded";
+  EXPECT_TRUE(kernelSet("kfusion").datasetDefaults.empty());
+  // A config's dataset gets them too.
+  TempDir dir;
+  writeText(dir / "d.yaml", "set: dnaslam\ndataset: tum:/data/fr1,time=depth\n");
+  RunOptions options;
+  options.configs = {dir / "d.yaml"};
+  options.backend = "cpp";
+  EXPECT_EQ(resolveRun(options).dataset, "tum:/data/fr1,time=depth,undistort=yes");
 }
 
 TEST(ResolveRun, UnknownSetBackendAndMismatchedConfig) {

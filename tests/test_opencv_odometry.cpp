@@ -201,6 +201,8 @@ TEST(OpenCvOdometry, BadInputIsOneLineNamingTheOptionOrFile) {
   const nlohmann::json failed = readSummary(dir / "failed");
   EXPECT_EQ(failed["status"], "failed");
   EXPECT_CONTAINS(failed["error"].get<std::string>(), "absent");
+  // The set reads what dnaslam reads: its dataset defaults are dnaslam's.
+  EXPECT_EQ(failed["dataset"]["spec"], "tum:" + (dir / "absent") + ",undistort=yes,time=colour");
 
   ASSERT_EQ(runOdometry(room + out + " --quiet", dir).exitCode, 0);
   expectOneLineError(runOdometry(room + out, dir), "--force");  // the folder holds that run now

@@ -5,8 +5,12 @@
 // Specs:
 //   synthetic:<scene>[,key=value...]  built-in procedural scene, no files (see below), e.g.
 //                                     synthetic:room,frames=100,noise=tof,seed=3
-//   tum:<dir>                         TUM RGB-D layout (also ICL-NUIM's TUM-compatible release)
+//   tum:<dir>[,key=value...]          TUM RGB-D layout (also ICL-NUIM's TUM-compatible release),
+//                                     e.g. tum:/data/fr1_rpy,undistort=yes,time=colour
 //   raw:<file>                        SLAMBench .raw
+// A spec's options are its trailing `,key=value` parts; a repeated key takes its last value. A
+// kernel set may declare default options (KernelSetDescriptor::datasetDefaults), which
+// withDefaultOptions adds under the spec's own.
 //
 // ---- synthetic:<scene> --------------------------------------------------------------------------
 // Scenes: `room` and `office`. World frame = the first camera frame (x right, y down, z forward,
@@ -61,11 +65,20 @@
 //           a band about 2 px wide of points in mid-air along every depth edge); no reading at
 //           more than 80 deg from the normal or outside [0.5, 4.5] m; rounded to whole mm.
 //
-// ---- tum:<dir> -----------------------------------------------------------------------------------
+// ---- tum:<dir>[,key=value...] --------------------------------------------------------------------
+// Options (a spec without them reads the folder as recorded):
+//   undistort = no | yes (default no): correct the lens distortion (below) in colour and depth;
+//   time = depth | colour (default depth): which image's timestamp stamps a frame, and at which
+//          time its ground-truth pose is looked up.
+// The directory is what precedes the options, so a folder name may hold commas (not ",key=value").
 // rgb.txt and depth.txt (lines `timestamp filename`, '#' comments), groundtruth.txt optional. Each
 // depth frame is paired with the nearest rgb frame within 0.02 s (depth frames without one are
-// skipped; an rgb frame may serve two depth frames) and with the nearest ground-truth pose within
-// 0.02 s of the depth timestamp (hasGroundTruth false otherwise; no interpolation, as TUM's tools).
+// skipped; with time=depth an rgb frame may serve two depth frames, with time=colour only the
+// nearer of the two is kept, so that no two frames share a time) and with the nearest ground-truth
+// pose within 0.02 s of the frame's timestamp (hasGroundTruth false otherwise; no interpolation, as
+// TUM's tools). ORB-SLAM2 and TUM's associate.py stamp a pair with the colour time; freiburg's
+// colour images are taken up to ~15 ms before their depth images. Without rgb.txt frames carry the
+// depth time whatever `time` says.
 // Depth values / 5000 = metres, converted to mm as round(v / 5). The colour image must have the
 // depth image's size (TUM's are registered). Lists are read when the dataset opens, images when
 // their frame is read.
@@ -77,13 +90,21 @@
 // Every list must be in time order (associations.txt and *.gt.freiburg too): a line earlier than
 // the one before, or repeating its time, is an Error naming the line; so is a list that names no
 // images. Every image must have the first depth image's size (checked before it is decoded).
-// Intrinsics: from `camera.txt` in the folder when present (one line `fx fy cx cy`, '#' comments;
-// see readCameraFile), else from the directory's own name (its last component): fr1/freiburg1
-// 517.3 516.5 318.6 255.3; fr2/freiburg2 520.9 521.0 325.1 249.7; fr3/freiburg3 535.4 539.2 320.1
-// 247.6; ICL-NUIM (a *.gt.freiburg file present, or a name containing icl, living_room,
-// office_room or _frei_png) 481.2 480.0 319.5 239.5 (ICL states fy = -480 in its own y-up
-// convention; its PNGs are y down, so fy is positive here); otherwise TUM's default 525 525 319.5
-// 239.5. Distortion is ignored (TUM's images are not undistorted).
+// Intrinsics and lens distortion: from `camera.txt` in the folder when present (one line
+// `fx fy cx cy [k1 k2 p1 p2 k3]`, '#' comments; see readCameraFile; without the five coefficients
+// the camera has no distortion), else from the directory's own name (its last component), as TUM
+// publishes them (k1 k2 p1 p2 k3 being its d0..d4):
+//   fr1/freiburg1 517.3 516.5 318.6 255.3, distortion 0.2624 -0.9531 -0.0054 0.0026 1.1633;
+//   fr2/freiburg2 520.9 521.0 325.1 249.7, distortion 0.2312 -0.7849 -0.0033 -0.0001 0.9172;
+//   fr3/freiburg3 535.4 539.2 320.1 247.6 (its images are already undistorted);
+//   ICL-NUIM (a *.gt.freiburg file present, or a name containing icl, living_room, office_room or
+//   _frei_png) 481.2 480.0 319.5 239.5 (ICL states fy = -480 in its own y-up convention; its PNGs
+//   are y down, so fy is positive here), no distortion;
+//   otherwise TUM's default 525 525 319.5 239.5, no distortion.
+// With undistort=yes a frame's images are remapped (datasets/undistort.h) to the pinhole camera of
+// the same intrinsics: colour bilinearly, depth from the nearest pixel (never a blend across an
+// edge). TUM's depth images are registered to the colour camera, so one map serves both. A camera
+// without distortion reads the same either way.
 //
 // ---- raw:<file> ----------------------------------------------------------------------------------
 // SLAMBench .raw: per frame uint32 w, uint32 h, w*h uint16 depth (mm), uint32 w, uint32 h, w*h*3
@@ -103,6 +124,7 @@
 #include <vector>
 
 #include "common/types.h"
+#include "datasets/undistort.h"
 #include "trajectory.h"
 
 namespace slamperf {
@@ -147,6 +169,9 @@ class RgbdDataset : public Dataset {
   // Where intrinsics() come from, for the console and summary.json, e.g. "TUM freiburg1, from the
   // folder name 'fr1_rpy_250'" or "/data/seq/camera.txt"; empty when there are none.
   virtual std::string intrinsicsSource() const = 0;
+  // What was done to the recorded images' lens distortion, for the camera line and summary.json,
+  // e.g. "lens distortion corrected: k1 0.2624 ..."; empty when they are read as recorded.
+  virtual std::string distortionCorrection() const { return ""; }
   // Fills `frame` (reusing its buffers) with the next frame; false at the end. Throws Error
   // (naming the file, and line where there is one) on bad data.
   virtual bool next(RgbdFrame& frame) = 0;
@@ -156,15 +181,36 @@ class RgbdDataset : public Dataset {
 // an Error listing the valid ones.
 std::unique_ptr<RgbdDataset> openRgbdDataset(const std::string& spec);
 
-// The concrete datasets, which openRgbdDataset dispatches to; each takes the spec's part after
-// the scheme's colon.
-std::unique_ptr<RgbdDataset> openSyntheticDataset(const std::string& sceneAndOptions);
-std::unique_ptr<RgbdDataset> openTumDataset(const std::string& directory);
-std::unique_ptr<RgbdDataset> openRawDataset(const std::string& path);
+// A spec's `key=value` option.
+struct DatasetOption {
+  std::string key, value;
+};
+// `text` ("<head>,k=v,k=v") taken apart into its head and its trailing `,key=value` parts, in order.
+std::vector<DatasetOption> splitTrailingOptions(const std::string& text, std::string& head);
+// The option keys a spec of `scheme` takes ("synthetic", "tum", ...); none for an unknown scheme.
+std::vector<std::string> datasetOptionKeys(const std::string& scheme);
+// `spec` with those of `defaults` appended that its scheme takes and the spec does not set itself,
+// e.g. ("tum:/d,time=depth", {undistort=yes, time=colour}) -> "tum:/d,time=depth,undistort=yes".
+// A default that the scheme does not take is left out, so that one set's defaults suit every kind
+// of spec (undistort on synthetic:); the spec's own options are checked when it opens.
+std::string withDefaultOptions(const std::string& spec, const std::vector<DatasetOption>& defaults);
 
-// A camera file: one line `fx fy cx cy` (pixels, of the depth image; fx, fy > 0), blank lines and
-// '#' comments allowed. Anything else is an Error naming the file and line.
-Intrinsics readCameraFile(const std::string& path);
+// The concrete datasets, which openRgbdDataset dispatches to; each takes the spec's part after
+// the scheme's colon; and the option keys each takes.
+std::unique_ptr<RgbdDataset> openSyntheticDataset(const std::string& sceneAndOptions);
+std::unique_ptr<RgbdDataset> openTumDataset(const std::string& directoryAndOptions);
+std::unique_ptr<RgbdDataset> openRawDataset(const std::string& path);
+std::vector<std::string> syntheticOptionKeys();
+std::vector<std::string> tumOptionKeys();
+
+// A camera file: one line `fx fy cx cy [k1 k2 p1 p2 k3]` (pixels, of the depth image; fx, fy > 0;
+// the lens distortion of the OpenCV model, zero when absent), blank lines and '#' comments allowed.
+// Anything else is an Error naming the file and line.
+struct CameraFile {
+  Intrinsics intrinsics{};
+  LensDistortion distortion;
+};
+CameraFile readCameraFile(const std::string& path);
 
 // The names accepted after "synthetic:".
 std::vector<std::string> syntheticSceneNames();

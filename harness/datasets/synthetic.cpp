@@ -736,7 +736,7 @@ Options parseOptions(const std::string& spec) {
   if (!known) {
     throw Error(fmt::format("synthetic: unknown scene '{}'; valid scenes: {}", options.scene, sceneList()));
   }
-  const char* validKeys = "frames, noise (none|kinect|tof), seed, width, height";
+  const char* validKeys = "frames, noise (none|kinect|tof), seed, width, height";  // syntheticOptionKeys' too
   for (size_t i = 1; i < parts.size(); ++i) {
     const size_t equals = parts[i].find('=');
     if (equals == std::string_view::npos) {
@@ -1015,6 +1015,8 @@ std::vector<std::string> syntheticSceneNames() {
   for (const SceneEntry& s : kScenes) names.push_back(s.name);
   return names;
 }
+
+std::vector<std::string> syntheticOptionKeys() { return {"frames", "noise", "seed", "width", "height"}; }
 
 std::unique_ptr<RgbdDataset> openSyntheticDataset(const std::string& sceneAndOptions) {
   return std::make_unique<SyntheticDataset>(parseOptions(sceneAndOptions));

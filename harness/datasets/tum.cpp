@@ -1,7 +1,8 @@
 // The TUM RGB-D layout (rgb.txt, depth.txt, groundtruth.txt) and ICL-NUIM's TUM-compatible
-// release (associations.txt, *.gt.freiburg). The lists are read when the dataset opens; images
-// are read one frame at a time in next(). A folder without rgb.txt is read as depth only (frames
-// have no colour), so depth-only copies of a sequence work too.
+// release (associations.txt, *.gt.freiburg), with the options undistort and time (dataset.h). The
+// lists are read when the dataset opens; images are read one frame at a time in next(). A folder
+// without rgb.txt is read as depth only (frames have no colour), so depth-only copies of a
+// sequence work too.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -24,6 +25,40 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr double kMaxTimeDifference = 0.02;  // s, as TUM's associate.py
+
+// ---- options --------------------------------------------------------------------------------------
+
+enum class FrameTime { depth, colour };  // which image's timestamp stamps a frame
+
+struct TumOptions {
+  bool undistort = false;
+  FrameTime time = FrameTime::depth;
+};
+
+constexpr const char* kValidKeys = "undistort (yes|no), time (depth|colour)";  // tumOptionKeys' too
+
+// "<dir>[,key=value...]": the options, and the directory in `directory`.
+TumOptions parseOptions(const std::string& spec, std::string& directory) {
+  TumOptions options;
+  for (const DatasetOption& option : splitTrailingOptions(spec, directory)) {
+    const std::string& value = option.value;
+    if (option.key == "undistort") {
+      if (value != "yes" && value != "no")
+        throw Error(fmt::format("tum:{}: unknown undistort '{}'; valid: yes, no", spec, value));
+      options.undistort = value == "yes";
+    } else if (option.key == "time") {
+      if (value != "depth" && value != "colour")
+        throw Error(fmt::format("tum:{}: unknown time '{}'; valid: depth, colour", spec, value));
+      options.time = value == "colour" ? FrameTime::colour : FrameTime::depth;
+    } else {
+      throw Error(fmt::format("tum:{}: unknown option '{}'; valid keys: {}", spec, option.key, kValidKeys));
+    }
+  }
+  if (directory.empty()) throw Error(fmt::format("tum:{}: names no directory before its options", spec));
+  return options;
+}
+
+// ---- lists ----------------------------------------------------------------------------------------
 
 // Where an image was listed, for error messages.
 struct ListedImage {
@@ -76,8 +111,9 @@ bool isUnderDepth(std::string_view path) {
   return path.rfind("depth/", 0) == 0 || path.find("/depth/") != std::string_view::npos;
 }
 
-// associations.txt: `t_depth depth/N.png t_rgb rgb/N.png` or with rgb first, in depth time order.
-std::vector<FrameEntry> readAssociations(const fs::path& directory, const std::string& file) {
+// associations.txt: `t_depth depth/N.png t_rgb rgb/N.png` or with rgb first, in the order of the
+// times that stamp the frames.
+std::vector<FrameEntry> readAssociations(const fs::path& directory, const std::string& file, FrameTime stamp) {
   std::vector<FrameEntry> frames;
   TimeOrder order(file);
   forEachDataLine(file, [&](const std::vector<std::string_view>& fields, size_t line) {
@@ -93,8 +129,9 @@ std::vector<FrameEntry> readAssociations(const fs::path& directory, const std::s
     }
     const size_t d = depthFirst ? 1 : 3, c = depthFirst ? 3 : 1;
     FrameEntry entry;
-    entry.time = depthFirst ? firstTime : secondTime;
-    order.check(entry.time, fields[depthFirst ? 0 : 2], line);
+    const bool depthTime = stamp == FrameTime::depth;
+    entry.time = depthFirst == depthTime ? firstTime : secondTime;
+    order.check(entry.time, fields[depthFirst == depthTime ? 0 : 2], line);
     entry.depth = {(directory / std::string(fields[d])).string(), file, line};
     entry.rgb = {(directory / std::string(fields[c])).string(), file, line};
     frames.push_back(std::move(entry));
@@ -143,6 +180,7 @@ bool frameNumberOf(const std::string& path, long& number) {
 
 struct Camera {
   Intrinsics intrinsics{};
+  LensDistortion distortion;
   std::string name;    // for the description: "TUM freiburg1", "camera.txt"
   std::string source;  // where it came from, for the console and summary.json
 };
@@ -157,26 +195,34 @@ std::string directoryName(const fs::path& directory) {
 
 Camera cameraFor(const fs::path& directory, const std::string& freiburgGroundTruth) {
   const std::string cameraFile = (directory / "camera.txt").string();
-  if (inputExists(cameraFile)) return {readCameraFile(cameraFile), "camera.txt", cameraFile};
+  if (inputExists(cameraFile)) {
+    const CameraFile camera = readCameraFile(cameraFile);
+    return {camera.intrinsics, camera.distortion, "camera.txt", cameraFile};
+  }
   // ICL-NUIM gives fy = -480 in its own (y up) convention; its TUM-format PNGs are y down.
   const Intrinsics icl{481.2f, 480.0f, 319.5f, 239.5f};
   if (!freiburgGroundTruth.empty()) {
     return {
-        icl, "ICL-NUIM",
+        icl, {}, "ICL-NUIM",
         fmt::format("ICL-NUIM, as the folder holds {}", fs::path(freiburgGroundTruth).filename().string())};
   }
   const std::string folder = directoryName(directory), name = lowercase(folder);
   auto has = [&name](const char* s) { return name.find(s) != std::string::npos; };
-  auto named = [&folder](Intrinsics k, const char* camera) {
-    return Camera{k, camera, fmt::format("{}, from the folder name '{}'", camera, folder)};
+  auto named = [&folder](Intrinsics k, LensDistortion d, const char* camera) {
+    return Camera{k, d, camera, fmt::format("{}, from the folder name '{}'", camera, folder)};
   };
-  if (has("fr1") || has("freiburg1")) return named({517.3f, 516.5f, 318.6f, 255.3f}, "TUM freiburg1");
-  if (has("fr2") || has("freiburg2")) return named({520.9f, 521.0f, 325.1f, 249.7f}, "TUM freiburg2");
-  if (has("fr3") || has("freiburg3")) return named({535.4f, 539.2f, 320.1f, 247.6f}, "TUM freiburg3");
+  // TUM's published calibration (its d0..d4 are OpenCV's k1 k2 p1 p2 k3); freiburg3's images are
+  // undistorted already.
+  if (has("fr1") || has("freiburg1"))
+    return named({517.3f, 516.5f, 318.6f, 255.3f}, {0.2624, -0.9531, -0.0054, 0.0026, 1.1633}, "TUM freiburg1");
+  if (has("fr2") || has("freiburg2"))
+    return named({520.9f, 521.0f, 325.1f, 249.7f}, {0.2312, -0.7849, -0.0033, -0.0001, 0.9172}, "TUM freiburg2");
+  if (has("fr3") || has("freiburg3")) return named({535.4f, 539.2f, 320.1f, 247.6f}, {}, "TUM freiburg3");
   // ICL-NUIM folders whose *.gt.freiburg was renamed to groundtruth.txt, as tools often advise.
   if (has("icl") || has("living_room") || has("office_room") || has("_frei_png"))
-    return named(icl, "ICL-NUIM");
+    return named(icl, {}, "ICL-NUIM");
   return {{525.0f, 525.0f, 319.5f, 239.5f},
+          {},
           "TUM default",
           fmt::format("TUM default, as the folder name '{}' names no known camera and there is no camera.txt",
                       folder)};
@@ -202,12 +248,14 @@ std::string findFreiburgGroundTruth(const fs::path& directory) {
 
 class TumDataset : public RgbdDataset {
  public:
-  explicit TumDataset(const std::string& directory) : directory_(directory) {
+  TumDataset(const std::string& spec, const std::string& directory, const TumOptions& options)
+      : spec_(spec), directory_(directory), options_(options) {
     requireDirectory();
     const std::string freiburgGroundTruth = findFreiburgGroundTruth(directory_);
     const std::string associations = (directory_ / "associations.txt").string();
     if (inputExists(associations)) {
-      frames_ = readAssociations(directory_, associations);
+      frames_ = readAssociations(directory_, associations, options_.time);
+      hasColour_ = true;
     } else {
       associateLists();
     }
@@ -223,19 +271,29 @@ class TumDataset : public RgbdDataset {
     }
     camera_ = cameraFor(directory_, freiburgGroundTruth);
     depthSize_ = readDepth(frames_.front().depth, std::nullopt).size;
+    if (options_.undistort && !camera_.distortion.isZero())
+      undistort_.emplace(depthSize_, camera_.intrinsics, camera_.distortion);
   }
 
   std::string description() const override {
-    return fmt::format("tum:{} ({} frames, {}x{}, {} intrinsics{}{})", directory_.string(), frames_.size(),
-                       depthSize_.x, depthSize_.y, camera_.name,
-                       skippedDepthFrames_
-                           ? fmt::format(", {} depth frames without rgb skipped", skippedDepthFrames_)
-                           : std::string(),
-                       groundTruth_.empty() ? ", no ground truth" : "");
+    std::string details = fmt::format("{} frames, {}x{}, {} intrinsics", frames_.size(), depthSize_.x,
+                                      depthSize_.y, camera_.name);
+    if (!camera_.distortion.isZero())
+      details += undistort_ ? ", lens distortion corrected" : ", lens distortion not corrected";
+    if (options_.time == FrameTime::colour)
+      details += hasColour_ ? ", colour times" : ", depth times (no rgb.txt)";
+    if (skippedDepthFrames_) details += fmt::format(", {} depth frames without rgb skipped", skippedDepthFrames_);
+    if (sharedRgbSkipped_)
+      details += fmt::format(", {} depth frames sharing an rgb image with a nearer one skipped", sharedRgbSkipped_);
+    if (groundTruth_.empty()) details += ", no ground truth";
+    return fmt::format("tum:{} ({})", spec_, details);
   }
   uint2 depthSize() const override { return depthSize_; }
   std::optional<Intrinsics> intrinsics() const override { return camera_.intrinsics; }
   std::string intrinsicsSource() const override { return camera_.source; }
+  std::string distortionCorrection() const override {
+    return undistort_ ? "lens distortion corrected: " + camera_.distortion.text() : "";
+  }
   std::optional<size_t> frameCount() const override { return frames_.size(); }
   const Trajectory& groundTruth() const override { return groundTruth_; }
 
@@ -249,11 +307,13 @@ class TumDataset : public RgbdDataset {
 
     Image16 depth = readDepth(entry.depth, depthSize_);
     frame.depthSize = depth.size;
-    frame.depthMm.resize(depth.data.size());
+    std::vector<uint16_t>& depthMm = undistort_ ? recordedDepthMm_ : frame.depthMm;
+    depthMm.resize(depth.data.size());
     // TUM stores 5000 units per metre: mm = round(v / 5), in integers.
     for (size_t i = 0; i < depth.data.size(); ++i) {
-      frame.depthMm[i] = uint16_t((uint32_t(depth.data[i]) * 2 + 5) / 10);
+      depthMm[i] = uint16_t((uint32_t(depth.data[i]) * 2 + 5) / 10);
     }
+    if (undistort_) undistort_->remapDepth(recordedDepthMm_, frame.depthMm);
 
     frame.rgbSize = {0, 0};
     frame.rgb.clear();
@@ -261,7 +321,10 @@ class TumDataset : public RgbdDataset {
     // TUM's colour images are registered to depth: the same size.
     Image8 rgb = readListedImage(entry.rgb, [&] { return readColourImage(entry.rgb.path, depthSize_); });
     frame.rgbSize = rgb.size;
-    frame.rgb = std::move(rgb.data);
+    if (undistort_)
+      undistort_->remapColour(rgb.data, frame.rgb);
+    else
+      frame.rgb = std::move(rgb.data);
     return true;
   }
 
@@ -277,7 +340,11 @@ class TumDataset : public RgbdDataset {
     const std::string reason = status.type() == fs::file_type::not_found ? "directory does not exist"
                                : ec                                      ? ec.message()
                                                                          : "is not a directory";
-    throw Error(fmt::format("tum:{}: {}", directory_.string(), reason));
+    // "tum:/d,undistort": an option without its value reads as part of the folder's name.
+    const std::string hint = directory_.string().find(',') == std::string::npos
+                                 ? ""
+                                 : fmt::format(" (options follow it as ,key=value; valid keys: {})", kValidKeys);
+    throw Error(fmt::format("tum:{}: {}{}", directory_.string(), reason, hint));
   }
 
   void requireListFile(const fs::path& file) const {
@@ -289,8 +356,9 @@ class TumDataset : public RgbdDataset {
     }
   }
 
-  // Each depth frame with the nearest rgb frame within the limit; the rest are skipped. Without
-  // rgb.txt every depth frame is kept, without colour.
+  // Each depth frame with the nearest rgb frame within the limit; the rest are skipped. Stamped at
+  // the colour times, two depth frames nearest to one rgb frame would share a time: the farther is
+  // skipped. Without rgb.txt every depth frame is kept, without colour.
   void associateLists() {
     const fs::path rgbFile = directory_ / "rgb.txt", depthFile = directory_ / "depth.txt";
     requireListFile(depthFile);
@@ -304,9 +372,13 @@ class TumDataset : public RgbdDataset {
       }
       return;
     }
+    hasColour_ = true;
     const std::vector<TimedImage> rgb = readImageList(directory_, rgbFile.string());  // in time order
     std::vector<double> rgbTimes;
     for (const TimedImage& image : rgb) rgbTimes.push_back(image.time);
+    const bool colourTime = options_.time == FrameTime::colour;
+    size_t previousMatch = std::string::npos;  // nearest matches follow the depth times' order
+    double previousGap = 0;
     for (const TimedImage& image : depth) {
       const size_t match = nearestWithin(rgbTimes, image.time, kMaxTimeDifference);
       if (match == std::string::npos) {
@@ -314,10 +386,21 @@ class TumDataset : public RgbdDataset {
         continue;
       }
       FrameEntry entry;
-      entry.time = image.time;
+      entry.time = colourTime ? rgb[match].time : image.time;
       entry.depth = image.image;
       entry.rgb = rgb[match].image;
+      const double gap = std::abs(rgb[match].time - image.time);
+      if (colourTime && match == previousMatch) {
+        ++sharedRgbSkipped_;
+        if (gap < previousGap) {
+          frames_.back() = std::move(entry);
+          previousGap = gap;
+        }
+        continue;
+      }
       frames_.push_back(std::move(entry));
+      previousMatch = match;
+      previousGap = gap;
     }
   }
 
@@ -352,19 +435,29 @@ class TumDataset : public RgbdDataset {
     }
   }
 
+  std::string spec_;  // after "tum:"
   fs::path directory_;
+  TumOptions options_;
   std::vector<FrameEntry> frames_;
+  bool hasColour_ = false;  // rgb.txt or associations.txt
   Trajectory groundTruth_;
   Camera camera_{};
   uint2 depthSize_{0, 0};
+  std::optional<UndistortMap> undistort_;  // with undistort=yes and a camera with distortion
+  std::vector<uint16_t> recordedDepthMm_;  // a frame's depth before undistort_
   size_t nextIndex_ = 0;
   size_t skippedDepthFrames_ = 0;
+  size_t sharedRgbSkipped_ = 0;  // time=colour: depth frames whose rgb frame stamps a nearer one
 };
 
 }  // namespace
 
-std::unique_ptr<RgbdDataset> openTumDataset(const std::string& directory) {
-  return std::make_unique<TumDataset>(directory);
+std::vector<std::string> tumOptionKeys() { return {"undistort", "time"}; }
+
+std::unique_ptr<RgbdDataset> openTumDataset(const std::string& directoryAndOptions) {
+  std::string directory;
+  const TumOptions options = parseOptions(directoryAndOptions, directory);
+  return std::make_unique<TumDataset>(directoryAndOptions, directory, options);
 }
 
 }  // namespace slamperf
