@@ -27,55 +27,42 @@
 #include "cuda/kfusion.h"
 #include "datasets/dataset.h"
 #include "dnaslam/kernels.h"
-#include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
-#include "dnaslam/solve.h"
+#include "testing/dnaslam_device_inputs.h"
 
 namespace slamperf::cuda {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using namespace slamperf::dnaslam;  // NOLINT: the set's kernels and types
+using namespace slamperf::dnaslam;      // NOLINT: the set's kernels and types
+using namespace slamperf::dnaslamtest;  // NOLINT: the benchmarks' inputs
 
-// One frame pair's residuals, Jacobians and weights on `kernels`' device, as the pipeline's first
-// iteration at the finest level makes them.
-struct Inputs {
-  DeviceImage<float4> residual;
-  DeviceImage<float> jacobian;  // DNA_JACOBIAN_PLANES planes
-  DeviceImage<float> weight;
-  DnaWhitening whitening{};
-};
-
-Inputs makeInputs(Kernels& k, uint2 size) {
+// The synthetic room's first two frames at `size`, preprocessed on `k`'s device, and the residuals,
+// Jacobians and weights of the second against the first as the pipeline's first iteration at the
+// finest level makes them (no motion: the identity warp).
+IterationImages makeInputs(Kernels& k, uint2 size) {
   const auto data = openRgbdDataset(fmt::format("synthetic:room,noise=kinect,frames=2,width={},height={}", size.x, size.y));
   const Intrinsics c = *data->intrinsics();
   Device& d = k.device();
-  DeviceImage<float> intensity[2] = {{d, size}, {d, size}}, depth[2] = {{d, size}, {d, size}};
-  DeviceImage<float> gradient[2] = {{d, gradientSize(size)}, {d, gradientSize(size)}};
   DeviceImage<uint8_t> rgb(d, {3 * size.x, size.y});
   DeviceImage<uint16_t> mm(d, size);
+  DeviceLevel level[2];
   RgbdFrame frame;
-  for (int f = 0; f < 2; ++f) {
+  for (DeviceLevel& l : level) {
+    l = {DeviceImage<float>(d, size), DeviceImage<float>(d, size), DeviceImage<float>(d, gradientSize(size))};
     data->next(frame);
     rgb.upload(frame.rgb.data());
     mm.upload(frame.depthMm.data());
-    k.preprocess(intensity[f], depth[f], rgb, mm, 0.1f, 8.0f);
-    k.gradients(gradient[f], intensity[f], depth[f]);
+    k.preprocess(l.intensity, l.depth, rgb, mm, 0.1f, 8.0f);
+    k.gradients(l.gradient, l.intensity, l.depth);
   }
-  Inputs in{DeviceImage<float4>(d, size), DeviceImage<float>(d, jacobianSize(size)), DeviceImage<float>(d, size)};
-  // dna's uncertainty at the set's default parameters.
-  const Params p = fromParams(ParamSet(paramSpecs()));
-  const DnaUncertainty uncertainty{p.sigma0, p.sigma1, p.sigma2, p.edge, 1};
-  k.residuals(in.residual, in.jacobian, {intensity[0], depth[0], gradient[0]}, {intensity[1], depth[1], gradient[1]},
-              {c.fx, c.fy, c.cx, c.cy}, toWarp(Eigen::Isometry3d::Identity()), uncertainty);
-  in.whitening = whiteningOf(covarianceOf(k.scale(in.residual, whiteningOf({1, 0, 1}, 0))), 5.0f);
-  k.weights(in.weight, in.residual, in.whitening);
-  return in;
+  return iterationImages(k, level[0].images(), level[1].images(), {c.fx, c.fy, c.cx, c.cy},
+                         toWarp(Eigen::Isometry3d::Identity()));
 }
 
 void benchReduction(benchmark::State& state, Kernel kernel, uint2 size, DnaReduction method) {
   const auto kernels = makeDnaSlamKernels({"", false, method});
-  const Inputs in = makeInputs(*kernels, size);
+  const IterationImages in = makeInputs(*kernels, size);
   const auto call = [&] {
     if (kernel == kScale)
       benchmark::DoNotOptimize(kernels->scale(in.residual, in.whitening));
@@ -96,8 +83,8 @@ void benchReduction(benchmark::State& state, Kernel kernel, uint2 size, DnaReduc
     timer->collect(ms, calls);
     state.SetIterationTime(ms[kernel] * 1e-3);
   }
-  const double bytes = double(in.residual.count()) *
-                       (kernel == kScale ? sizeof(float4) : sizeof(float4) + DNA_JACOBIAN_PLANES * sizeof(float) + sizeof(float));
+  const double bytes =
+      double(in.residual.count()) * double(kernel == kScale ? kScaleBytesPerPixel : kNormalEquationsBytesPerPixel);
   state.counters["bytes_read"] = bytes;
   state.counters["wall_us"] = wallUs / double(state.iterations());
   state.SetBytesProcessed(int64_t(bytes * double(state.iterations())));

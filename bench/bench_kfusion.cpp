@@ -23,6 +23,7 @@
 #include <tuple>
 #include <vector>
 
+#include "bench/counters.h"
 #include "kfusion/kernels.h"
 #include "kfusion/params.h"
 #include "kfusion/pipeline.h"
@@ -143,36 +144,14 @@ RaycastParams raycastParams(unsigned resolution) {
   return {kNear, kFar, float(kVolumeSize) / resolution, 0.75f * kMu, kMu};
 }
 
-// ---- reporting ----
-
-// `unit` is the element, singular: pixel, voxel or ray.
-void report(benchmark::State& state, const std::string& backend, const char* unit, double itemsPerIteration,
-            double bytesPerIteration) {
-  state.SetLabel(backend);
-  const auto rate = benchmark::Counter::kIsIterationInvariantRate;
-  state.counters[fmt::format("{}s_per_second", unit)] = benchmark::Counter(itemsPerIteration, rate);
-  // Time per element, so that a kernel far off its neighbours (or off another backend) stands out.
-  state.counters[fmt::format("ns_per_{}", unit)] =
-      benchmark::Counter(itemsPerIteration * 1e-9, rate | benchmark::Counter::kInvert);
-  if (bytesPerIteration > 0) state.SetBytesProcessed(int64_t(bytesPerIteration * double(state.iterations())));
-}
-
-template <class F>
-void timeLoop(benchmark::State& state, Kernels& k, F&& kernel) {
-  for (auto _ : state) {
-    kernel();
-    k.device().synchronize();
-  }
-}
-
 // ---- one benchmark per kernel ----
 
 void benchAcquire(benchmark::State& state, const std::string& backend) {
   Kernels& k = kernelsFor(backend);
   const HostFrame& f = hostFrame(kInputSize);
   DeviceImage<uint16_t> raw(k.device(), kInputSize);
-  timeLoop(state, k, [&] { k.acquire(raw, f.inputMm.data()); });
-  report(state, backend, "pixel", f.inputMm.size(), 2.0 * f.inputMm.size() * sizeof(uint16_t));
+  bench::timeLoop(state, k.device(), [&] { k.acquire(raw, f.inputMm.data()); });
+  bench::reportRates(state, backend, "pixel", f.inputMm.size(), 2.0 * f.inputMm.size() * sizeof(uint16_t));
 }
 
 void benchMm2meters(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -181,8 +160,8 @@ void benchMm2meters(benchmark::State& state, const std::string& backend, uint2 s
   const DeviceImage<uint16_t> raw = uploaded(k, hostFrame(kInputSize).inputMm, kInputSize);
   DeviceImage<float> out(k.device(), size);
   const int ratio = int(kInputSize.x / size.x);
-  timeLoop(state, k, [&] { k.mm2meters(out, raw, ratio); });
-  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(uint16_t) + sizeof(float)));
+  bench::timeLoop(state, k.device(), [&] { k.mm2meters(out, raw, ratio); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(uint16_t) + sizeof(float)));
 }
 
 void benchBilateralFilter(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -191,8 +170,8 @@ void benchBilateralFilter(benchmark::State& state, const std::string& backend, u
   const DeviceImage<float> in = uploaded(k, f.depth, size);
   DeviceImage<float> out(k.device(), size);
   const std::vector<float> taps = gaussianTaps(2, 4.0f);
-  timeLoop(state, k, [&] { k.bilateralFilter(out, in, taps, 0.1f, 2); });
-  report(state, backend, "pixel", f.pixels(), 2.0 * f.pixels() * sizeof(float));
+  bench::timeLoop(state, k.device(), [&] { k.bilateralFilter(out, in, taps, 0.1f, 2); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), 2.0 * f.pixels() * sizeof(float));
 }
 
 void benchHalfSample(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -200,8 +179,8 @@ void benchHalfSample(benchmark::State& state, const std::string& backend, uint2 
   const HostFrame& f = hostFrame(size);
   const DeviceImage<float> in = uploaded(k, f.depth, size);
   DeviceImage<float> out(k.device(), {size.x / 2, size.y / 2});
-  timeLoop(state, k, [&] { k.halfSample(out, in, 0.3f, 1); });
-  report(state, backend, "pixel", f.pixels() / 4, 1.25 * f.pixels() * sizeof(float));
+  bench::timeLoop(state, k.device(), [&] { k.halfSample(out, in, 0.3f, 1); });
+  bench::reportRates(state, backend, "pixel", f.pixels() / 4, 1.25 * f.pixels() * sizeof(float));
 }
 
 void benchDepth2vertex(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -210,8 +189,8 @@ void benchDepth2vertex(benchmark::State& state, const std::string& backend, uint
   const DeviceImage<float> in = uploaded(k, f.depth, size);
   DeviceImage<float3> out(k.device(), size);
   const Mat4 invK = inverseCameraMatrix(f.camera.k);
-  timeLoop(state, k, [&] { k.depth2vertex(out, in, invK); });
-  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(float) + sizeof(float3)));
+  bench::timeLoop(state, k.device(), [&] { k.depth2vertex(out, in, invK); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(float) + sizeof(float3)));
 }
 
 void benchVertex2normal(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -219,8 +198,8 @@ void benchVertex2normal(benchmark::State& state, const std::string& backend, uin
   const HostFrame& f = hostFrame(size);
   const DeviceImage<float3> in = uploaded(k, f.vertex, size);
   DeviceImage<float3> out(k.device(), size);
-  timeLoop(state, k, [&] { k.vertex2normal(out, in); });
-  report(state, backend, "pixel", f.pixels(), 2.0 * f.pixels() * sizeof(float3));
+  bench::timeLoop(state, k.device(), [&] { k.vertex2normal(out, in); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), 2.0 * f.pixels() * sizeof(float3));
 }
 
 void benchTrack(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -231,16 +210,17 @@ void benchTrack(benchmark::State& state, const std::string& backend, uint2 size)
                             refNormal = uploaded(k, f.refNormal, size);
   DeviceImage<TrackData> out(k.device(), size);
   const Mat4 Ttrack = toMat4(f.pose), view = cameraMatrix(f.camera.k) * toMat4(f.pose.inverse());
-  timeLoop(state, k, [&] { k.track(out, vertex, normal, refVertex, refNormal, Ttrack, view, 0.1f, 0.8f); });
-  report(state, backend, "pixel", f.pixels(), f.pixels() * (4 * sizeof(float3) + sizeof(TrackData)));
+  bench::timeLoop(state, k.device(),
+                  [&] { k.track(out, vertex, normal, refVertex, refNormal, Ttrack, view, 0.1f, 0.8f); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), f.pixels() * (4 * sizeof(float3) + sizeof(TrackData)));
 }
 
 void benchReduce(benchmark::State& state, const std::string& backend, uint2 size) {
   Kernels& k = kernelsFor(backend);
   const HostFrame& f = hostFrame(size);
   const DeviceImage<TrackData> in = uploaded(k, f.track, size);
-  timeLoop(state, k, [&] { benchmark::DoNotOptimize(k.reduce(in, size)); });
-  report(state, backend, "pixel", f.pixels(), f.pixels() * sizeof(TrackData));
+  bench::timeLoop(state, k.device(), [&] { benchmark::DoNotOptimize(k.reduce(in, size)); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), f.pixels() * sizeof(TrackData));
 }
 
 void benchIntegrate(benchmark::State& state, const std::string& backend, uint2 size, unsigned resolution) {
@@ -251,9 +231,9 @@ void benchIntegrate(benchmark::State& state, const std::string& backend, uint2 s
   volume.buffer().write(sceneVolume(resolution).data());
   const DeviceImage<float> depth = uploaded(k, f.depth, size);
   const Mat4 invTrack = toMat4(f.pose.inverse()), K = cameraMatrix(f.camera.k);
-  timeLoop(state, k, [&] { k.integrate(volume, depth, invTrack, K, kMu, 100); });
+  bench::timeLoop(state, k.device(), [&] { k.integrate(volume, depth, invTrack, K, kMu, 100); });
   const double voxels = double(DeviceVolume::voxels(g));
-  report(state, backend, "voxel", voxels, 2.0 * voxels * sizeof(short2) + f.pixels() * sizeof(float));
+  bench::reportRates(state, backend, "voxel", voxels, 2.0 * voxels * sizeof(short2) + f.pixels() * sizeof(float));
 }
 
 void benchRaycast(benchmark::State& state, const std::string& backend, uint2 size, unsigned resolution) {
@@ -263,8 +243,8 @@ void benchRaycast(benchmark::State& state, const std::string& backend, uint2 siz
   DeviceImage<float3> vertex(k.device(), size), normal(k.device(), size);
   const Mat4 view = toMat4(f.pose) * inverseCameraMatrix(f.camera.k);
   const RaycastParams p = raycastParams(resolution);
-  timeLoop(state, k, [&] { k.raycast(vertex, normal, volume, view, p); });
-  report(state, backend, "ray", f.pixels(), 0);
+  bench::timeLoop(state, k.device(), [&] { k.raycast(vertex, normal, volume, view, p); });
+  bench::reportRates(state, backend, "ray", f.pixels(), 0);
 }
 
 void benchRenderDepth(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -272,8 +252,8 @@ void benchRenderDepth(benchmark::State& state, const std::string& backend, uint2
   const HostFrame& f = hostFrame(size);
   const DeviceImage<float> depth = uploaded(k, f.depth, size);
   DeviceImage<uchar4> out(k.device(), size);
-  timeLoop(state, k, [&] { k.renderDepth(out, depth, kNear, kFar); });
-  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(float) + sizeof(uchar4)));
+  bench::timeLoop(state, k.device(), [&] { k.renderDepth(out, depth, kNear, kFar); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(float) + sizeof(uchar4)));
 }
 
 void benchRenderTrack(benchmark::State& state, const std::string& backend, uint2 size) {
@@ -281,8 +261,8 @@ void benchRenderTrack(benchmark::State& state, const std::string& backend, uint2
   const HostFrame& f = hostFrame(size);
   const DeviceImage<TrackData> track = uploaded(k, f.track, size);
   DeviceImage<uchar4> out(k.device(), size);
-  timeLoop(state, k, [&] { k.renderTrack(out, track); });
-  report(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(TrackData) + sizeof(uchar4)));
+  bench::timeLoop(state, k.device(), [&] { k.renderTrack(out, track); });
+  bench::reportRates(state, backend, "pixel", f.pixels(), f.pixels() * (sizeof(TrackData) + sizeof(uchar4)));
 }
 
 void benchRenderVolume(benchmark::State& state, const std::string& backend, uint2 size, unsigned resolution) {
@@ -294,8 +274,8 @@ void benchRenderVolume(benchmark::State& state, const std::string& backend, uint
   const Eigen::Vector3d eye = f.pose.translation();
   const float3 light = make3(float(eye.x()), float(eye.y()), float(eye.z()));
   const RaycastParams p = raycastParams(resolution);
-  timeLoop(state, k, [&] { k.renderVolume(out, volume, view, p, light, make3(0.1f)); });
-  report(state, backend, "ray", f.pixels(), 0);
+  bench::timeLoop(state, k.device(), [&] { k.renderVolume(out, volume, view, p, light, make3(0.1f)); });
+  bench::reportRates(state, backend, "ray", f.pixels(), 0);
 }
 
 // ---- whole frames ----

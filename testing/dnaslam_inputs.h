@@ -1,33 +1,39 @@
-// Host-side inputs for the DNA-SLAM tests: seeded random frames (intensity, depth with holes and a
-// depth edge, their gradients), random warps near the identity, and bit-for-bit comparisons with
-// readable failure messages. Everything is std::vectors, so every backend's tests feed the same
-// inputs through upload().
+// DNA-SLAM's host-side inputs for tests and benchmarks: the set's parameters at their defaults, a
+// Kinect-like camera at any size, seeded random frames (intensity, depth with holes and a depth
+// edge, their gradients). Built on the set-agnostic generators (testing/random.h); like them,
+// host-only, producing std::vectors that every backend takes through upload(). (The tests'
+// comparisons are tests/dnaslam_expect.h, the benchmarks' device inputs
+// testing/dnaslam_device_inputs.h.)
 #pragma once
 
-#include <fmt/format.h>
-#include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
-#include <cstring>
-#include <random>
-#include <string>
 #include <vector>
 
+#include "common/params.h"
+#include "common/types.h"
 #include "dnaslam/math.h"
-#include "dnaslam/pipeline.h"
-#include "testing/compare.h"
-#include "testing/device_buffers.h"
-#include "testing/fixtures.h"
+#include "dnaslam/params.h"
+#include "registry.h"
 #include "testing/random.h"
 
 namespace slamperf::dnaslamtest {
 
-using namespace slamperf::testkit;  // NOLINT: the generators and comparisons these inputs are made of
+using namespace slamperf::testkit;  // NOLINT: the generators these inputs are made of
 using dnaslam::DnaCamera;
-using dnaslam::DnaJacobian;
+
+// Every DNA-SLAM and backend parameter at its default.
+inline ParamSet defaultParams() {
+  std::vector<ParamSpec> specs = dnaslam::paramSpecs();
+  for (const ParamSpec& s : backendParamSpecs("dnaslam")) specs.push_back(s);
+  return ParamSet(specs);
+}
+
+// dna's depth uncertainty at the set's defaults, as the pipeline passes it to the residuals kernel.
+inline dnaslam::DnaUncertainty defaultUncertainty() {
+  const dnaslam::Params p = dnaslam::fromParams(defaultParams());
+  return {p.sigma0, p.sigma1, p.sigma2, p.edge, p.weighting == dnaslam::Weighting::dna ? 1 : 0};
+}
 
 // A Kinect-like camera (fx = 525 at 640 pixels) for a w x h image, principal point at the centre.
 inline DnaCamera cameraFor(uint2 size) {
@@ -79,20 +85,6 @@ inline RandomFrame randomFrame(Rng& rng, uint2 size) {
     }
   f.computeGradients();
   return f;
-}
-
-// ---- comparisons ----
-
-inline std::string show(const DnaJacobian& j) {
-  return fmt::format("I ({} {} {} {} {} {}) Z ({} {} {} {} {} {})", j.i[0], j.i[1], j.i[2], j.i[3], j.i[4], j.i[5],
-                     j.z[0], j.z[1], j.z[2], j.z[3], j.z[4], j.z[5]);
-}
-
-// Bitwise equality of two outputs of `width`-pixel rows (no poisoned outputs), with testkit's
-// message: the first differing pixels.
-template <class T>
-::testing::AssertionResult sameBits(const std::vector<T>& expected, const std::vector<T>& actual, unsigned width) {
-  return testkit::sameBits(expected, actual, width, "backend", false);
 }
 
 }  // namespace slamperf::dnaslamtest

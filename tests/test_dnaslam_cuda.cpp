@@ -30,7 +30,9 @@
 #include "dnaslam/math.h"
 #include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
+#include "dnaslam_expect.h"
 #include "testing/dnaslam_inputs.h"
+#include "testing/fixtures.h"
 #include "registry.h"
 #include "testing/device_buffers.h"
 

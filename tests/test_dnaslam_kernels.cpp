@@ -15,7 +15,10 @@
 #include "dnaslam/kernels.h"
 #include "dnaslam/math.h"
 #include "dnaslam/pipeline.h"
+#include "dnaslam_expect.h"
 #include "testing/dnaslam_inputs.h"
+#include "testing/device_buffers.h"
+#include "testing/fixtures.h"
 // The OpenMP backend's library passes -fopenmp on to what links it, so _OPENMP says it is built.
 #ifdef _OPENMP
 #include "openmp/dnaslam.h"

@@ -13,6 +13,7 @@
 #include "dnaslam/pipeline.h"
 #include "dnaslam/solve.h"
 #include "testing/dnaslam_inputs.h"
+#include "testing/fixtures.h"
 
 namespace slamperf::dnaslam {
 namespace {

@@ -31,7 +31,10 @@
 #include "dnaslam/math.h"
 #include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
+#include "dnaslam_expect.h"
 #include "testing/dnaslam_inputs.h"
+#include "testing/device_buffers.h"
+#include "testing/fixtures.h"
 #include "opencl/dnaslam.h"
 #include "opencl/runtime.h"
 
