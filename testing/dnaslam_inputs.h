@@ -47,17 +47,14 @@ struct RandomFrame {
   std::vector<float> intensity, depth;
   std::vector<float> gradient;  // DNA_GRADIENT_PLANES planes
   size_t count() const { return size_t(size.x) * size.y; }
-  float4 gradientAt(size_t i) const {
-    const size_t n = count();
-    return make_float4(gradient[i], gradient[n + i], gradient[2 * n + i], gradient[3 * n + i]);
-  }
+  float depthBreakAt(size_t i) const { return gradient[2 * count() + i]; }
   void computeGradients() {
     gradient.resize(DNA_GRADIENT_PLANES * count());
     for (unsigned y = 0; y < size.y; ++y)
       for (unsigned x = 0; x < size.x; ++x)
         dnaslam::dna_storeGradient(
             gradient.data(), int(count()), int(x + size.x * y),
-            dnaslam::dna_gradientPixel(intensity.data(), depth.data(), int(size.x), int(size.y), int(x), int(y)),
+            dnaslam::dna_gradientPixel(intensity.data(), int(size.x), int(size.y), int(x), int(y)),
             dnaslam::dna_depthBreakPixel(depth.data(), int(size.x), int(size.y), int(x), int(y)));
   }
 };

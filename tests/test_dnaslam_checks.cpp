@@ -141,7 +141,7 @@ TEST_P(DnaSlamChecksTest, GradientsArePlanesOfAnIntensityAndDepthOfOneSize) {
                 [&] { kernels_->gradients(gradient, intensity, unallocated); });
   expectRefused("dnaslam gradients: depth 8x8 and intensity 16x16 differ in size", gradient,
                 [&] { kernels_->gradients(gradient, intensity, small); });
-  expectRefused("dnaslam gradients: gradient 16x16 is not 16x80 (5 planes of intensity 16x16)", onePlane,
+  expectRefused("dnaslam gradients: gradient 16x16 is not 16x48 (3 planes of intensity 16x16)", onePlane,
                 [&] { kernels_->gradients(onePlane, intensity, intensity); });
   expectRuns("gradientSize planes", [&] { kernels_->gradients(gradient, intensity, intensity); });
 }
@@ -163,9 +163,9 @@ TEST_P(DnaSlamChecksTest, ResidualsTakeLevelsOfTheResidualsSizeAndACamera) {
                 call(residual, J, {small, a, g}, level));
   expectRefused("dnaslam residuals: current.depth 8x8 and residual 16x16 differ in size", residual,
                 call(residual, J, level, {a, small, g}));
-  expectRefused("dnaslam residuals: reference.gradient 16x16 is not 16x80 (5 planes of residual 16x16)", residual,
+  expectRefused("dnaslam residuals: reference.gradient 16x16 is not 16x48 (3 planes of residual 16x16)", residual,
                 call(residual, J, {a, a, a}, level));
-  expectRefused("dnaslam residuals: jacobian 16x80 is not 16x192 (12 planes of residual 16x16)", residual,
+  expectRefused("dnaslam residuals: jacobian 16x48 is not 16x192 (12 planes of residual 16x16)", residual,
                 call(residual, onePlanes, level, level));
   for (const uint2 size : {uint2{1, 1}, uint2{16, 1}}) {
     DeviceImage<float4> thin = filled<float4>(size);
@@ -215,7 +215,7 @@ TEST_P(DnaSlamChecksTest, NormalEquationsTakeAJacobianAndWeightOfTheResidualsSiz
                 [&] { kernels_->normalEquations(empty, J, weight, kWhitening); });
   expectRefused("dnaslam normalEquations: weight is not allocated", unchanged,
                 [&] { kernels_->normalEquations(residual, J, unallocated, kWhitening); });
-  expectRefused("dnaslam normalEquations: jacobian 16x80 is not 16x192 (12 planes of residual 16x16)", unchanged,
+  expectRefused("dnaslam normalEquations: jacobian 16x48 is not 16x192 (12 planes of residual 16x16)", unchanged,
                 [&] { kernels_->normalEquations(residual, onePlanes, weight, kWhitening); });
   expectRefused("dnaslam normalEquations: weight 8x8 and residual 16x16 differ in size", unchanged,
                 [&] { kernels_->normalEquations(residual, J, small, kWhitening); });

@@ -129,8 +129,7 @@ TEST(DnaSlamMath, ResidualOfIdentityWarpIsTheImageDifference) {
       EXPECT_NEAR(r.x, s.current.intensity[i] - s.reference.intensity[i], 1e-6);
       EXPECT_NEAR(r.y, s.current.depth[i] - s.reference.depth[i], 1e-5);
       // s = 1 / sigma with sigma^2 = sd(z1)^2 + sd(z2)^2 + edge^2 (B1^2 + B2^2), edge 1.
-      const size_t n = s.reference.count();
-      const double b1 = s.reference.gradient[4 * n + i], b2 = s.current.gradient[4 * n + i];
+      const double b1 = s.reference.depthBreakAt(i), b2 = s.current.depthBreakAt(i);
       auto sd = [&](double z) { return 0.0005 + 0.001 * z + 0.002 * z * z; };
       const double variance = sd(s.reference.depth[i]) * sd(s.reference.depth[i]) +
                               sd(s.current.depth[i]) * sd(s.current.depth[i]) + b1 * b1 + b2 * b2;

@@ -62,17 +62,16 @@ class HostKernels : public Kernels {
     forRows(intensity.size(), [=](int y) {
       if (y == 0 || y == h - 1) {
         for (int x = 0; x < w; ++x)
-          dna_storeGradient(out, n, x + w * y, dna_gradientPixel(in, z, w, h, x, y), dna_depthBreakPixel(z, w, h, x, y));
+          dna_storeGradient(out, n, x + w * y, dna_gradientPixel(in, w, h, x, y), dna_depthBreakPixel(z, w, h, x, y));
         return;
       }
-      dna_storeGradient(out, n, w * y, dna_gradientPixel(in, z, w, h, 0, y), dna_depthBreakPixel(z, w, h, 0, y));
+      dna_storeGradient(out, n, w * y, dna_gradientPixel(in, w, h, 0, y), dna_depthBreakPixel(z, w, h, 0, y));
 #pragma omp simd
       for (int i = w * y + 1; i < w * y + w - 1; ++i)
         dna_storeGradient(out, n, i,
-                          dna_gradientOf(in[i], in[i - 1], in[i + 1], in[i - w], in[i + w], z[i], z[i - 1], z[i + 1],
-                                         z[i - w], z[i + w], 1, 1, 1, 1),
+                          dna_gradientOf(in[i], in[i - 1], in[i + 1], in[i - w], in[i + w], 1, 1, 1, 1),
                           dna_depthBreak(z[i], z[i - 1], z[i + 1], z[i - w], z[i + w], 1, 1, 1, 1));
-      dna_storeGradient(out, n, w * y + w - 1, dna_gradientPixel(in, z, w, h, w - 1, y),
+      dna_storeGradient(out, n, w * y + w - 1, dna_gradientPixel(in, w, h, w - 1, y),
                         dna_depthBreakPixel(z, w, h, w - 1, y));
     });
   }

@@ -50,15 +50,15 @@ __global__ void pyramidKernel(ImageView<float> intensityOut, ImageView<float> de
   depthOut(x, y) = dna_downsampleDepth(depthIn.data, int(depthIn.size.x), int(x), int(y));
 }
 
-// The gradient image is DNA_GRADIENT_PLANES planes of intensity's size (the gradient, then the depth
-// break): a warp writes each plane's row coalesced.
+// The gradient image is DNA_GRADIENT_PLANES planes of intensity's size (the intensity gradient, then
+// the depth break): a warp writes each plane's row coalesced.
 __global__ void gradientsKernel(ImageView<float> gradient, ImageView<const float> intensity,
                                 ImageView<const float> depth) {
   unsigned x, y;
   if (!pixel(intensity.size, x, y)) return;
   const int w = int(intensity.size.x), h = int(intensity.size.y);
   dna_storeGradient(gradient.data, w * h, int(x) + w * int(y),
-                    dna_gradientPixel(intensity.data, depth.data, w, h, int(x), int(y)),
+                    dna_gradientPixel(intensity.data, w, h, int(x), int(y)),
                     dna_depthBreakPixel(depth.data, w, h, int(x), int(y)));
 }
 

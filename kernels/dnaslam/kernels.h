@@ -47,7 +47,7 @@ inline constexpr std::array<const char*, kStageCount> kStages = {{"preprocessing
 
 // Image types (all cross host/device as they are: floats, float4 and float arrays only).
 //   intensity, depth: float (depth in metres, 0 = no reading)
-//   gradient: float, w x 5 h: the planes of math.h's DNA_GRADIENT_PLANES (gradientSize)
+//   gradient: float, w x 3 h: the planes of math.h's DNA_GRADIENT_PLANES (gradientSize)
 //   residual: float4 (r_I, r_Z, s, valid) per reference pixel (math.h)
 //   Jacobian: float, w x 12 h: the 12 planes of math.h's DNA_JACOBIAN_PLANES (jacobianSize)
 //   weight: float per reference pixel
@@ -88,7 +88,7 @@ class Kernels : public SetKernels {
   // The next coarser level: 2x2 means of intensity, of valid depths (out images are half size).
   void pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut, const DeviceImage<float>& intensityIn,
                const DeviceImage<float>& depthIn);
-  // Intensity and depth gradients and the depth break of every pixel (dna_gradientPixel and
+  // The intensity gradient and the depth break of every pixel (dna_gradientPixel and
   // dna_depthBreakPixel).
   void gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity, const DeviceImage<float>& depth);
   // Residual and Jacobian of every reference pixel under warp (reference -> current camera).

@@ -10,7 +10,7 @@
 // Its residual has two rows:
 //     r_I = I2(x') - I1(x)                 photometric (intensity in [0, 1])
 //     r_Z = Z2(x') - q_z                   geometric (metres)
-// with I2, Z2 and their gradients looked up bilinearly at x'. The estimate minimises
+// with I2 and Z2 looked up bilinearly at x'. The estimate minimises
 // sum_x w_x r~_x^T Sigma^-1 r~_x over T, where r~ = (r_I, s_x r_Z) and
 //     Sigma   the 2x2 covariance of r~ over the image (estimated, so that intensity and metres need
 //             no hand-set relative weight; see dna_scaleTerms),
@@ -20,7 +20,7 @@
 //             sigma_x^2 = sd(Z1(x))^2 + sd(Z2(x'))^2 + e^2 (B1(x)^2 + B2(x')^2),
 //             sd(z) = sigma0 + sigma1 z + sigma2 z^2, and B the depth break (dna_depthBreak): how
 //             far a pixel's depth lies off the line through its two neighbours, along x plus along
-//             y, |Z(x-1) - 2 Z(x) + Z(x+1)| + |Z(y-1) - 2 Z(y) + Z(y+1)| (B2 bilinear at x').
+//             y, |Z(x-1) - 2 Z(x) + Z(x+1)| + |Z(y-1) - 2 Z(y) + Z(y+1)| (B2 at the pixel nearest x').
 // Why dna's sigma_x: the two depths in r_Z carry the sensor's axial noise, which for a
 // time-of-flight camera grows linearly with depth (sd: 0.5 mm + 1 mm/m by default, the synthetic
 // tof model's and about Kinect v2's; structured light's grows with z^2, sigma2); and next to a depth
@@ -34,7 +34,15 @@
 // constant factor in sigma_x therefore changes nothing, only its variation over the image does.
 //
 // Gauss-Newton: T <- exp(delta) T (delta = (v, w), translation first, applied on the left), with
-// delta solving (sum w J~^T Sigma^-1 J~) delta = -sum w J~^T Sigma^-1 r~, J~ = d r~ / d delta. With
+// delta solving (sum w J~^T Sigma^-1 J~) delta = -sum w J~^T Sigma^-1 r~, J~ = d r~ / d delta.
+// The image gradients in J~: grad I2 is the central-difference gradient of I2 (the gradients
+// kernel's), interpolated bilinearly at x', as DVO: smoother than the derivative of the bilinear
+// intensity, which is constant over each pixel cell and made the synthetic room's drift 40% larger.
+// grad Z2 is the exact derivative of the bilinear depth that r_Z uses, from the four depth samples
+// the lookup reads anyway (as accurate as interpolated central differences there, and two fewer
+// planes to look up: the residuals kernel is bound by its gathers on a CPU). B2(x') is the nearest
+// pixel's (it only sets a weight). With
+
 // Sigma^-1 = M M^T (M lower triangular) the whitened residual e = M^T r~ and rows E = M^T J~ turn
 // each pixel's terms into w E^T E and w E^T e (dna_normalTerms).
 #ifndef SLAMPERF_DNASLAM_MATH_H
@@ -85,10 +93,9 @@ typedef struct DnaWhitening {
 
 // Images of several values per pixel hold them in planes, value k of pixel i at k * pixels + i, so
 // that a loop over pixels reads and writes each value contiguously (in SIMD lanes on a CPU,
-// coalesced on a GPU): a gradient image dna_gradientPixel's 4 values and dna_depthBreakPixel's
-// (dI/dx, dI/dy, dZ/dx, dZ/dy, B), a Jacobian image the photometric row's 6 entries, then the
-// geometric row's.
-#define DNA_GRADIENT_PLANES 5
+// coalesced on a GPU): a gradient image dna_gradientPixel's 2 values and dna_depthBreakPixel's
+// (dI/dx, dI/dy, B), a Jacobian image the photometric row's 6 entries, then the geometric row's.
+#define DNA_GRADIENT_PLANES 3
 #define DNA_JACOBIAN_PLANES 12
 
 // The normal equations' sums (dna_normalTerms): [0..20] the upper triangle of sum w E^T E
@@ -113,6 +120,14 @@ SLAMPERF_FN float dna_clamp(float v, float lo, float hi) { return dna_atMost(dna
 
 SLAMPERF_FN float dna_bilinear(float v00, float v10, float v01, float v11, float ax, float ay) {
   return (1.0f - ay) * ((1.0f - ax) * v00 + ax * v10) + ay * ((1.0f - ax) * v01 + ax * v11);
+}
+
+// The derivatives of dna_bilinear along x and along y (per pixel).
+SLAMPERF_FN float dna_bilinearDx(float v00, float v10, float v01, float v11, float ay) {
+  return (1.0f - ay) * (v10 - v00) + ay * (v11 - v01);
+}
+SLAMPERF_FN float dna_bilinearDy(float v00, float v10, float v01, float v11, float ax) {
+  return (1.0f - ax) * (v01 - v00) + ax * (v11 - v10);
 }
 
 // The bilinear interpolation of image[j .. j + 1, j + width .. j + width + 1] (a pixel and its right,
@@ -156,7 +171,7 @@ SLAMPERF_FN float dna_downsampleDepth(SLAMPERF_GLOBAL const float* in, int inWid
 // ---- gradients ----
 
 // A derivative along one axis from the samples before, at and after the pixel, each neighbour used
-// only where it exists (and, for depth, is valid): central when both are, one-sided when one is.
+// only where it exists: central when both do, one-sided when one does.
 SLAMPERF_FN float dna_derivative(float before, int haveBefore, float centre, float after, int haveAfter) {
   return (haveBefore & haveAfter) ? 0.5f * (after - before)
          : haveAfter              ? after - centre
@@ -164,16 +179,11 @@ SLAMPERF_FN float dna_derivative(float before, int haveBefore, float centre, flo
                                   : 0.0f;
 }
 
-// (dI/dx, dI/dy, dZ/dx, dZ/dy) of a pixel from its own and its 4 neighbours' intensity and depth,
-// has* saying which neighbours exist; the depth derivatives are 0 where the pixel has no depth.
-SLAMPERF_FN float4 dna_gradientOf(float i, float iLeft, float iRight, float iUp, float iDown, float z, float zLeft,
-                                  float zRight, float zUp, float zDown, int hasLeft, int hasRight, int hasUp,
-                                  int hasDown) {
-  const float ix = dna_derivative(iLeft, hasLeft, i, iRight, hasRight);
-  const float iy = dna_derivative(iUp, hasUp, i, iDown, hasDown);
-  const float zx = dna_derivative(zLeft, hasLeft & (zLeft > 0), z, zRight, hasRight & (zRight > 0));
-  const float zy = dna_derivative(zUp, hasUp & (zUp > 0), z, zDown, hasDown & (zDown > 0));
-  return make_float4(ix, iy, z > 0 ? zx : 0.0f, z > 0 ? zy : 0.0f);
+// (dI/dx, dI/dy) of a pixel from its own and its 4 neighbours' intensity, has* saying which
+// neighbours exist.
+SLAMPERF_FN float2 dna_gradientOf(float i, float iLeft, float iRight, float iUp, float iDown, int hasLeft,
+                                  int hasRight, int hasUp, int hasDown) {
+  return make_float2(dna_derivative(iLeft, hasLeft, i, iRight, hasRight), dna_derivative(iUp, hasUp, i, iDown, hasDown));
 }
 
 // How far a pixel's depth is from the line through its neighbours: |Z(x-1) - 2 Z(x) + Z(x+1)| plus
@@ -187,23 +197,20 @@ SLAMPERF_FN float dna_depthBreak(float z, float zLeft, float zRight, float zUp, 
 }
 
 // Writes a pixel's gradient and depth break into a gradient image (pixels per plane).
-SLAMPERF_FN void dna_storeGradient(SLAMPERF_GLOBAL float* planes, int pixels, int i, float4 g, float depthBreak) {
+SLAMPERF_FN void dna_storeGradient(SLAMPERF_GLOBAL float* planes, int pixels, int i, float2 g, float depthBreak) {
   planes[i] = g.x;
   planes[pixels + i] = g.y;
-  planes[2 * pixels + i] = g.z;
-  planes[3 * pixels + i] = g.w;
-  planes[4 * pixels + i] = depthBreak;
+  planes[2 * pixels + i] = depthBreak;
 }
 
-// dna_gradientOf for pixel (x, y) of this level's images.
-SLAMPERF_FN float4 dna_gradientPixel(SLAMPERF_GLOBAL const float* intensity, SLAMPERF_GLOBAL const float* depth,
-                                     int width, int height, int x, int y) {
+// dna_gradientOf for pixel (x, y) of this level's intensity.
+SLAMPERF_FN float2 dna_gradientPixel(SLAMPERF_GLOBAL const float* intensity, int width, int height, int x, int y) {
   const int i = x + width * y;
   const int hasLeft = x > 0, hasRight = x < width - 1, hasUp = y > 0, hasDown = y < height - 1;
   const int left = hasLeft ? i - 1 : i, right = hasRight ? i + 1 : i;
   const int up = hasUp ? i - width : i, down = hasDown ? i + width : i;
-  return dna_gradientOf(intensity[i], intensity[left], intensity[right], intensity[up], intensity[down], depth[i],
-                        depth[left], depth[right], depth[up], depth[down], hasLeft, hasRight, hasUp, hasDown);
+  return dna_gradientOf(intensity[i], intensity[left], intensity[right], intensity[up], intensity[down], hasLeft,
+                        hasRight, hasUp, hasDown);
 }
 
 // dna_depthBreak for pixel (x, y) of this level's depth.
@@ -276,8 +283,8 @@ SLAMPERF_FN float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, 
   const int pixels = width * height;
   const float gix = dna_bilinearAt(gradient, j, width, ax, ay);
   const float giy = dna_bilinearAt(gradient + pixels, j, width, ax, ay);
-  const float gzx = dna_bilinearAt(gradient + 2 * pixels, j, width, ax, ay);
-  const float gzy = dna_bilinearAt(gradient + 3 * pixels, j, width, ax, ay);
+  const float gzx = dna_bilinearDx(z00, z10, z01, z11, ay), gzy = dna_bilinearDy(z00, z10, z01, z11, ax);
+  const int nearest = (int)(cu + 0.5f) + width * (int)(cv + 0.5f);
 
   // d r_I / d q = grad I2 . d pi / d q, d pi / d q = [fx/qz 0 -fx qx/qz^2; 0 fy/qz -fy qy/qz^2];
   // d r_Z / d q the same with grad Z2, minus d q_z / d q = (0, 0, 1). Multiplied by `valid`, so that
@@ -287,8 +294,7 @@ SLAMPERF_FN float4 dna_residualPixel(SLAMPERF_GLOBAL const float* refIntensity, 
   const float wx = valid * qx, wy = valid * qy, wz = valid * qz;
   dna_jacobianRow(aix, aiy, -(aix * qx + aiy * qy) * invZ, wx, wy, wz, jacobian, stride);
   dna_jacobianRow(azx, azy, -(azx * qx + azy * qy) * invZ - valid, wx, wy, wz, jacobian + 6 * stride, stride);
-  const float s = dna_geometricScale(u, z1, refGradient[4 * pixels + i], z2,
-                                     dna_bilinearAt(gradient + 4 * pixels, j, width, ax, ay));
+  const float s = dna_geometricScale(u, z1, refGradient[2 * pixels + i], z2, gradient[2 * pixels + nearest]);
   return make_float4(valid * (i2 - refIntensity[i]), valid * (z2 - qz), valid * s, valid);
 }
 

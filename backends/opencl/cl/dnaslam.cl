@@ -34,7 +34,7 @@ kernel void gradients(global float* restrict gradient, global const float* restr
                       global const float* restrict depth, int width, int height) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= width || y >= height) return;
-  dna_storeGradient(gradient, width * height, x + width * y, dna_gradientPixel(intensity, depth, width, height, x, y),
+  dna_storeGradient(gradient, width * height, x + width * y, dna_gradientPixel(intensity, width, height, x, y),
                     dna_depthBreakPixel(depth, width, height, x, y));
 }
 
