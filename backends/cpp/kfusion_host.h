@@ -66,9 +66,9 @@ class HostKernels : public Kernels {
         const float* row = &i(0, clampi(y + dy, 0, h - 1));
         for (int dx = -radius; dx <= radius; ++dx) {
           const float spatial = gaussian[dx + radius] * gaussian[dy + radius];
-          r.addTaps<true>(row, dx, spatial, 0, interiorFirst);
-          r.addTaps<false>(row, dx, spatial, interiorFirst, interiorLast);
-          r.addTaps<true>(row, dx, spatial, interiorLast, w);
+          r.template addTaps<true>(row, dx, spatial, 0, interiorFirst);
+          r.template addTaps<false>(row, dx, spatial, interiorFirst, interiorLast);
+          r.template addTaps<true>(row, dx, spatial, interiorLast, w);
         }
       }
       for (int x = 0; x < w; ++x) o(x, y) = r.centre[x] == 0 ? 0.0f : weighted[x] / sum[x];
