@@ -17,7 +17,7 @@
 #include "dnaslam/kernels.h"
 #include "dnaslam/pipeline.h"
 #include "registry.h"
-#include "testing/fixtures.h"
+#include "testing/checks_fixture.h"
 
 namespace slamperf::dnaslam {
 namespace {
@@ -29,52 +29,14 @@ constexpr DnaCamera kCamera{10, 10, 7.5f, 7.5f};
 constexpr DnaUncertainty kUncertainty{0.0005f, 0.001f, 0.002f, 1.0f, 1};
 constexpr DnaWhitening kWhitening{1, 0, 1, 5};
 
-class DnaSlamChecksTest : public testkit::BackendTest {
+class DnaSlamChecksTest : public testkit::ChecksTest<Kernels> {
  protected:
   std::string kernelSet() const override { return "dnaslam"; }
-  void SetUp() override {
-    BackendTest::SetUp();
-    if (IsSkipped()) return;
-    kernels_ = makeKernels<Kernels>("dnaslam", GetParam(), ParamSet(backendParamSpecs("dnaslam")));
-  }
-
-  // An image of `size` whose every byte is `fill`.
-  template <class T>
-  DeviceImage<T> filled(uint2 size, unsigned char fill = 0x5A) {
-    DeviceImage<T> image(kernels_->device(), size);
-    image.buffer().write(std::vector<unsigned char>(image.buffer().bytes(), fill).data());
-    return image;
-  }
   // Inputs: zeros (intensity 0, no depth).
   template <class T>
   DeviceImage<T> zeros(uint2 size) {
     return filled<T>(size, 0);
   }
-
-  // Expects call() to throw Error with exactly `message` and to leave `out` (all 0x5A) as it was.
-  template <class T>
-  void expectRefused(const std::string& message, const DeviceImage<T>& out, const std::function<void()>& call) {
-    SCOPED_TRACE(message);
-    try {
-      call();
-      ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-      EXPECT_EQ(std::string(e.what()), message);
-    }
-    kernels_->device().synchronize();
-    std::vector<unsigned char> bytes(out.buffer().bytes());
-    out.buffer().read(bytes.data());
-    EXPECT_EQ(bytes, std::vector<unsigned char>(bytes.size(), 0x5A)) << "the refused call wrote its output";
-  }
-
-  // Runs a call that fits; it must not throw.
-  void expectRuns(const char* what, const std::function<void()>& call) {
-    SCOPED_TRACE(what);
-    EXPECT_NO_THROW(call());
-    kernels_->device().synchronize();
-  }
-
-  std::unique_ptr<Kernels> kernels_;
 };
 
 TEST_P(DnaSlamChecksTest, PreprocessTakesImagesOfOneSizeRgbOfThreeBytesAPixelAndADepthRange) {

@@ -11,53 +11,16 @@
 
 #include "kfusion/kernels.h"
 #include "registry.h"
-#include "testing/fixtures.h"
+#include "testing/checks_fixture.h"
 #include "testing/kfusion_inputs.h"
 
 namespace slamperf::kfusion {
 namespace {
 
-class KFusionChecksTest : public testkit::BackendTest {
+class KFusionChecksTest : public testkit::ChecksTest<Kernels> {
  protected:
   std::string kernelSet() const override { return "kfusion"; }
-  void SetUp() override {
-    BackendTest::SetUp();
-    if (IsSkipped()) return;
-    kernels_ = makeKernels<Kernels>("kfusion", GetParam(), kfusiontest::defaultParams());
-  }
-
-  // An image of `size` whose every byte is `fill`.
-  template <class T>
-  DeviceImage<T> filled(uint2 size, unsigned char fill = 0x5A) {
-    DeviceImage<T> image(kernels_->device(), size);
-    image.buffer().write(std::vector<unsigned char>(image.buffer().bytes(), fill).data());
-    return image;
-  }
-
-  // Expects call() to throw Error with exactly `message` and to leave `out` (all 0x5A) as it was.
-  template <class T>
-  void expectRefused(const std::string& message, const DeviceImage<T>& out, const std::function<void()>& call) {
-    SCOPED_TRACE(message);
-    try {
-      call();
-      ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-      EXPECT_EQ(std::string(e.what()), message);
-    }
-    kernels_->device().synchronize();
-    std::vector<unsigned char> bytes(out.buffer().bytes());
-    out.buffer().read(bytes.data());
-    EXPECT_EQ(bytes, std::vector<unsigned char>(bytes.size(), 0x5A)) << "the refused call wrote its output";
-  }
-
-  // Runs a call that fits; it must not throw.
-  void expectRuns(const char* what, const std::function<void()>& call) {
-    SCOPED_TRACE(what);
-    EXPECT_NO_THROW(call());
-    kernels_->device().synchronize();
-  }
-
-  std::unique_ptr<Kernels> kernels_;
+  ParamSet params() const override { return kfusiontest::defaultParams(); }
 };
 
 TEST_P(KFusionChecksTest, Mm2metersReadsOnlyInsideItsInput) {
