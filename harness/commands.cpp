@@ -50,7 +50,10 @@ namespace {
 void listSets(std::ostream& out) {
   out << "kernel sets (stage: kernels):\n";
   for (const KernelSetDescriptor& set : kernelSets()) {
-    out << fmt::format("  {:<8} {} (reads {} datasets)\n", set.name, set.description, set.datasetKind);
+    std::string defaults;
+    for (const DatasetOption& o : set.datasetDefaults) defaults += fmt::format(",{}={}", o.key, o.value);
+    out << fmt::format("  {:<8} {} (reads {} datasets{})\n", set.name, set.description, set.datasetKind,
+                       defaults.empty() ? "" : "; default options " + defaults.substr(1));
     const KernelSetLayout& layout = set.layout;
     for (size_t stage = 0; stage < layout.stages.size(); ++stage) {
       std::vector<std::string> kernels;

@@ -590,7 +590,8 @@ TEST(Commands, ListShowsSetsBackendsDatasetsAndParameters) {
   ASSERT_EQ(o.exitCode, 0) << o.err;
   for (const char* text :
        {"kfusion", "bilateralFilter", "cpp", "available", "synthetic:", "room", "tum:<dir>", "raw:<file>",
-        "volume.resolution", "256,256,256", "3 integers in [8, 1024]", "openmp.schedule"})
+        "volume.resolution", "256,256,256", "3 integers in [8, 1024]", "openmp.schedule",
+        "(reads rgbd datasets; default options undistort=yes,time=colour)"})
     EXPECT_CONTAINS(o.out, text);
   for (const auto& b : listBackends())
     if (!b.available) {
