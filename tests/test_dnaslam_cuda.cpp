@@ -23,12 +23,15 @@
 #include "common/checks.h"
 #include "cpp/dnaslam.h"
 #include "cuda/dnaslam.h"
+#include "cuda/dnaslam_launch.h"
+#include "cuda/dnaslam_tracker.h"
 #include "cuda/kfusion.h"
 #include "datasets/dataset.h"
 #include "dnaslam/kernels.h"
 #include "dnaslam/math.h"
 #include "dnaslam/params.h"
 #include "dnaslam/pipeline.h"
+#include "dnaslam/solve.h"
 #include "dnaslam_expect.h"
 #include "testing/dnaslam_inputs.h"
 #include "testing/fixtures.h"
@@ -51,8 +54,9 @@ using testkit::uploaded;
     if (!cudaStatus_.available) GTEST_SKIP() << cudaStatus_.detail; \
   } while (0)
 
-std::unique_ptr<Kernels> cudaKernels(DnaReduction reduction = cuda::DnaSlamOptions{}.reduction, bool fused = false) {
-  return cuda::makeDnaSlamKernels({"", fused, reduction});
+std::unique_ptr<Kernels> cudaKernels(DnaReduction reduction = cuda::DnaSlamOptions{}.reduction, bool fused = false,
+                                     cuda::DnaTracking tracking = cuda::DnaTracking::host) {
+  return cuda::makeDnaSlamKernels({"", fused, reduction, tracking});
 }
 
 std::vector<DnaReduction> everyReduction() {
@@ -76,6 +80,16 @@ TEST(DnaSlamCudaParams, ReductionChoicesAreTheEnumsWithTheOptionsDefault) {
             std::vector<std::string>(std::begin(cuda::kDnaReductionNames), std::end(cuda::kDnaReductionNames)));
   EXPECT_EQ(params.choice("cuda.reduction"), nameOf(cuda::DnaSlamOptions{}.reduction));
   EXPECT_EQ(params.choice("cuda.reduction"), "shuffle");
+}
+
+TEST(DnaSlamCudaParams, TrackingChoicesAreTheEnumsWithTheOptionsDefault) {
+  const ParamSet params(backendParamSpecs("dnaslam"));
+  const auto spec = std::find_if(params.specs().begin(), params.specs().end(),
+                                 [](const ParamSpec& s) { return s.name == "cuda.tracking"; });
+  ASSERT_NE(spec, params.specs().end());
+  EXPECT_EQ(spec->choices,
+            std::vector<std::string>(std::begin(cuda::kDnaTrackingNames), std::end(cuda::kDnaTrackingNames)));
+  EXPECT_EQ(params.choice("cuda.tracking"), cuda::kDnaTrackingNames[int(cuda::DnaSlamOptions{}.tracking)]);
 }
 
 TEST(DnaSlamCudaParams, WithoutADeviceTheRegistrySaysWhy) {
@@ -363,6 +377,178 @@ TEST_F(DnaSlamCuda, SyntheticRoomTracksAsCppDoes) {
       EXPECT_LT(Eigen::AngleAxisd(t.poses[f].rotation().transpose() * reference.poses[f].rotation()).angle(), 1e-4);
     }
   }
+}
+
+// ---- the device tracker (cuda.tracking=device) ---------------------------------------------------------
+
+struct Statuses {
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<FrameStatus> status;
+};
+
+Statuses trackWith(Kernels& kernels, const std::string& spec, const ParamSet& params) {
+  const auto data = openRgbdDataset(spec);
+  const std::unique_ptr<KernelTimer> timer = kernels.device().makeTimer(kKernelCount, TimingMode::events);
+  Pipeline pipeline(kernels, fromParams(params), data->depthSize(), *data->intrinsics(), *timer);
+  Statuses t;
+  RgbdFrame frame;
+  std::vector<double> ms;
+  std::vector<int> calls;
+  while (data->next(frame)) {
+    t.status.push_back(pipeline.processFrame(frame.depthMm.data(), frame.rgb.data()));
+    timer->collect(ms, calls);
+    t.poses.push_back(pipeline.pose());
+  }
+  return t;
+}
+
+// The device tracker against the host loop on the same backend and reduction. grid gives both the
+// same sums (the same kernels and launch shape) and the update the same bits up to applyTwist's sin
+// and cos (an ulp apart on the device), so the two agree to rounding unless an update lands within
+// rounding of `convergence`; shuffle's atomics add the blocks in any order, so the sums differ in
+// their last bits, and a level may stop one iteration earlier or later in either, which moves its
+// pose by about the convergence threshold (1e-5): as against cpp, 1e-4 m and 1e-4 rad over 5 frames,
+// and the iteration counts within 1 a frame. Both weightings: none (the sample covariance every
+// iteration) and dna (the re-weighted scale estimate).
+TEST_F(DnaSlamCuda, DeviceTrackerTracksAsTheHostLoop) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const char* room = "synthetic:room,noise=kinect,frames=5";
+  for (const DnaReduction method : {DnaReduction::grid, DnaReduction::shuffle})
+    for (const char* weighting : {"dna", "none"}) {
+      SCOPED_TRACE(fmt::format("{}, weighting={}", nameOf(method), weighting));
+      ParamSet params(paramSpecs());
+      params.set("weighting", weighting, "test");
+      const auto host = cudaKernels(method, false, cuda::DnaTracking::host);
+      const auto device = cudaKernels(method, false, cuda::DnaTracking::device);
+      const Statuses reference = trackWith(*host, room, params);
+      const Statuses t = trackWith(*device, room, params);
+      ASSERT_EQ(t.poses.size(), reference.poses.size());
+      for (size_t f = 0; f < t.poses.size(); ++f) {
+        SCOPED_TRACE(fmt::format("frame {}", f));
+        EXPECT_TRUE(t.status[f].tracked);
+        EXPECT_EQ(t.status[f].tracked, reference.status[f].tracked);
+        EXPECT_LE(std::abs(t.status[f].iterations - reference.status[f].iterations), 1);
+        EXPECT_NEAR(t.status[f].residual, reference.status[f].residual, 1e-3 * reference.status[f].residual);
+        EXPECT_NEAR(t.status[f].validFraction, reference.status[f].validFraction, 1e-3);
+        EXPECT_LT((t.poses[f].translation() - reference.poses[f].translation()).norm(), 1e-4);
+        EXPECT_LT(Eigen::AngleAxisd(t.poses[f].rotation().transpose() * reference.poses[f].rotation()).angle(), 1e-4);
+      }
+    }
+}
+
+TEST_F(DnaSlamCuda, DeviceTrackingTakesShuffleOrGrid) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const TrackRules rules = trackRules(fromParams(ParamSet(paramSpecs())));
+  EXPECT_EQ(cudaKernels(DnaReduction::shuffle)->makeTracker(rules), nullptr);  // cuda.tracking=host
+  EXPECT_NE(cudaKernels(DnaReduction::grid, false, cuda::DnaTracking::device)->makeTracker(rules), nullptr);
+  try {
+    cudaKernels(DnaReduction::cub, false, cuda::DnaTracking::device)->makeTracker(rules);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cuda.tracking"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'cub'"), std::string::npos) << e.what();
+  }
+}
+
+// The update kernel (exact build) computes solve.h's steps as the host does: the same inputs give
+// the same bits, but for the pose after a solve, whose applyTwist calls sin and cos (the device's
+// are within an ulp or two of glibc's): within 1e-12 there. Flags: a stopped level or scale
+// estimate makes a step do nothing; the level's last solve clears them.
+TEST_F(DnaSlamCuda, TrackUpdateIsSolveHsMathOnTheHost) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels();
+  using cuda::DnaTrackState;
+  auto sameBits = [](const auto& a, const auto& b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  DnaTrackState s;
+  std::memset(static_cast<void*>(&s), 0, sizeof s);
+  const Eigen::Isometry3d start = smallMotion(rng_, 0.05, 0.03);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) s.pose[4 * r + c] = start.matrix()(r, c);
+  s.warp = warpOf(s.pose);
+  s.sample = sampleWhitening();
+  s.convergence = 1e-5f;
+  s.nu = 5;
+  s.scaleTolerance = 1e-2f;
+  s.lastLevel = -1;
+
+  // The sample covariance: sums of (r_I^2, r_I r~_Z, r~_Z^2) over n pixels.
+  const double n = 10000;
+  const double sample[4] = {n * uniform(rng_, 1e-4, 1e-2), n * uniform(rng_, -1e-4, 1e-4),
+                            n * uniform(rng_, 0.2, 2), n};
+  std::copy(sample, sample + 4, s.scaleTotals);
+  ScaleEstimate expected{};
+  startScale(expected, sample, s.nu);
+  cuda::runTrackUpdate(*k, s, cuda::kTrackSampleScale, 2, false);
+  EXPECT_TRUE(sameBits(s.scale.sigma, expected.sigma));
+  EXPECT_TRUE(sameBits(s.scale.next, expected.next));
+  EXPECT_TRUE(sameBits(s.scale.result, expected.result));
+  EXPECT_EQ(s.scale.done, 0);
+  EXPECT_EQ(s.scaleTotals[0], 0.0);  // consumed
+
+  // A re-weighted step that changes Sigma by 30%, then one by 0.1%: it stops there.
+  for (const double change : {1.3, 1.001}) {
+    double sums[4];
+    for (int i = 0; i < 3; ++i) sums[i] = change * n * (i == 0 ? expected.sigma.ii : i == 1 ? expected.sigma.iz : expected.sigma.zz);
+    sums[3] = n;
+    std::copy(sums, sums + 4, s.scaleTotals);
+    scaleStep(expected, sums, s.nu, s.scaleTolerance);
+    cuda::runTrackUpdate(*k, s, cuda::kTrackScaleStep, 2, false);
+    EXPECT_TRUE(sameBits(s.scale.sigma, expected.sigma)) << change;
+    EXPECT_TRUE(sameBits(s.scale.result, expected.result)) << change;
+    EXPECT_EQ(s.scale.done, expected.done) << change;
+  }
+  EXPECT_EQ(s.scale.done, 1);
+  // Stopped: another step leaves the estimate as it is.
+  ScaleEstimate stopped;  // copied with its padding, for sameBits
+  std::memcpy(static_cast<void*>(&stopped), &s.scale, sizeof stopped);
+  s.scaleTotals[0] = s.scaleTotals[3] = 1;
+  cuda::runTrackUpdate(*k, s, cuda::kTrackScaleStep, 2, false);
+  EXPECT_TRUE(sameBits(s.scale, stopped));
+  s.scaleTotals[0] = s.scaleTotals[3] = 0;
+
+  // A solve from a well-conditioned system: A = J^T J + I, b small.
+  Eigen::Matrix<double, 12, 6> J = Eigen::Matrix<double, 12, 6>::Random();
+  const Eigen::Matrix<double, 6, 6> A = J.transpose() * J + Eigen::Matrix<double, 6, 6>::Identity();
+  NormalEquations sums{};
+  int m = 0;
+  for (int i = 0; i < 6; ++i)
+    for (int j = i; j < 6; ++j) sums[size_t(m++)] = A(i, j);
+  for (int i = 0; i < 6; ++i) sums[size_t(DNA_NORMAL_RHS + i)] = uniform(rng_, -1e-3, 1e-3);
+  sums[DNA_NORMAL_VALID] = n;
+  std::copy(sums.begin(), sums.end(), s.normalTotals);
+  double pose[16];
+  std::copy(s.pose, s.pose + 16, pose);
+  bool cholesky = false;
+  const double step = solveAndUpdate(sums.data(), pose, cholesky);
+  ASSERT_TRUE(cholesky);
+  ASSERT_GT(step, 1e-5);
+  cuda::runTrackUpdate(*k, s, cuda::kTrackSolve, 2, false);
+  for (int i = 0; i < 16; ++i) EXPECT_NEAR(s.pose[i], pose[i], 1e-12) << i;
+  EXPECT_TRUE(sameBits(s.warp, warpOf(s.pose)));
+  EXPECT_TRUE(std::equal(sums.begin(), sums.end(), s.last));
+  EXPECT_EQ(s.normalTotals[0], 0.0);  // consumed
+  EXPECT_EQ(s.iterations, 1);
+  EXPECT_EQ(s.lastLevel, 2);
+  EXPECT_EQ(s.solvePath[0], 1);
+  EXPECT_EQ(s.levelDone, 0);  // the step is above convergence
+  EXPECT_EQ(s.scale.done, 0);  // the next iteration's estimate starts
+
+  // A zero right-hand side: a zero step, the level done; its later solves do nothing until the
+  // level's last, which clears the flag for the next level.
+  for (int i = 0; i < 6; ++i) sums[size_t(DNA_NORMAL_RHS + i)] = 0;
+  std::copy(sums.begin(), sums.end(), s.normalTotals);
+  cuda::runTrackUpdate(*k, s, cuda::kTrackSolve, 1, false);
+  EXPECT_EQ(s.levelDone, 1);
+  EXPECT_EQ(s.iterations, 2);
+  DnaTrackState done;
+  std::memcpy(static_cast<void*>(&done), &s, sizeof done);
+  cuda::runTrackUpdate(*k, s, cuda::kTrackSampleScale, 1, false);
+  cuda::runTrackUpdate(*k, s, cuda::kTrackSolve, 1, false);
+  EXPECT_TRUE(sameBits(s, done));
+  cuda::runTrackUpdate(*k, s, cuda::kTrackSolve, 1, true);
+  EXPECT_EQ(s.levelDone, 0);
+  EXPECT_EQ(s.iterations, 2);
+  EXPECT_EQ(s.lastLevel, 1);
 }
 
 }  // namespace

@@ -6,13 +6,17 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "datasets/dataset.h"
+#include "dnaslam/kernels.h"
+#include "dnaslam/pipeline.h"
 #include "dnaslam_sequence.h"
 #include "kernel_set.h"
 #include "metrics.h"
@@ -98,6 +102,149 @@ TEST(DnaSlamPipeline, WeightingOnTimeOfFlightNoise) {
   EXPECT_LT(rotation[2], 0.7 * rotation[1]) << "dna against tdist";
   EXPECT_LT(translation[1], 0.7 * translation[0]) << "tdist against none";
   EXPECT_LT(rotation[1], 0.7 * rotation[0]) << "tdist against none";
+}
+
+// ---- the tracking loop's rules and the Tracker hook ----------------------------------------------------
+
+TEST(DnaSlamTrackRules, FromTheParameters) {
+  const TrackRules none = trackRules(paramsWith({{"weighting", "none"}, {"tdist.nu", "7"}}));
+  EXPECT_EQ(none.nu, 0.0f);  // no robust weights: the sample covariance every iteration
+  EXPECT_FALSE(none.reweighted());
+  EXPECT_TRUE(none.freshCovariance(0));
+  EXPECT_TRUE(none.freshCovariance(3));
+  EXPECT_EQ(none.uncertainty.enabled, 0);
+  const TrackRules dna = trackRules(paramsWith({{"tdist.nu", "7"}, {"tdist.scale_iterations", "3"},
+                                               {"tdist.scale_tolerance", "0.05"}, {"convergence", "1e-4"}}));
+  EXPECT_EQ(dna.nu, 7.0f);
+  EXPECT_TRUE(dna.reweighted());
+  EXPECT_TRUE(dna.freshCovariance(0));
+  EXPECT_FALSE(dna.freshCovariance(1));
+  EXPECT_EQ(dna.scaleIterations, 3);
+  EXPECT_EQ(dna.scaleTolerance, 0.05f);
+  EXPECT_EQ(dna.convergence, 1e-4f);
+  EXPECT_EQ(dna.uncertainty.enabled, 1);
+  EXPECT_EQ(trackRules(paramsWith({{"weighting", "tdist"}})).uncertainty.enabled, 0);
+}
+
+// The host loop's scale reductions follow the rules: with weighting=none one (the sample
+// covariance) per iteration; with one re-weighted step, two at a level's first iteration (3 levels
+// iterate by default) and one at every other.
+TEST(DnaSlamTrackRules, TheHostLoopsScaleReductions) {
+  const char* spec = "synthetic:room,noise=kinect,frames=4,width=320,height=240";
+  for (const char* weighting : {"none", "tdist"}) {
+    SCOPED_TRACE(weighting);
+    const SequenceRun run = runSequence("cpp", spec, {{"weighting", weighting}, {"tdist.scale_iterations", "1"}});
+    long iterations = 0;
+    for (const FrameStatus& s : run.status) iterations += s.iterations;
+    const long frames = long(run.status.size()) - 1;
+    EXPECT_EQ(run.kernelCalls[kSolve], iterations);
+    EXPECT_EQ(run.kernelCalls[kNormalEquations], iterations);
+    EXPECT_EQ(run.kernelCalls[kScale], std::string(weighting) == "none" ? iterations : iterations + 3 * frames);
+  }
+}
+
+// A backend with its own Tracker: the cpp kernels, with a tracker that returns a set outcome.
+class TrackerKernels final : public Kernels {
+ public:
+  struct SetTracker final : Tracker {
+    TrackOutcome outcome;
+    std::vector<int> iterations;  // of the levels seen last
+    std::vector<unsigned> widths;
+    int calls = 0;
+    TrackOutcome track(const std::vector<TrackLevel>& levels, const std::array<double, 16>&, KernelTimer&) override {
+      iterations.clear();
+      widths.clear();
+      for (const TrackLevel& level : levels) {
+        iterations.push_back(level.iterations);
+        widths.push_back(level.residual->size().x);
+      }
+      ++calls;
+      return outcome;
+    }
+  };
+
+  Device& device() override { return cpp_->device(); }
+  std::unique_ptr<Tracker> makeTracker(const TrackRules& rules) override {
+    rules_ = rules;
+    auto t = std::make_unique<SetTracker>();
+    tracker = t.get();
+    return t;
+  }
+  SetTracker* tracker = nullptr;
+  TrackRules rules_{};
+
+ private:
+  void runPreprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
+                     const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) override {
+    cpp_->preprocess(intensity, depth, rgb, depthMm, minDepth, maxDepth);
+  }
+  void runPyramid(DeviceImage<float>& io, DeviceImage<float>& dout, const DeviceImage<float>& ii,
+                  const DeviceImage<float>& di) override {
+    cpp_->pyramid(io, dout, ii, di);
+  }
+  void runGradients(DeviceImage<float>& g, const DeviceImage<float>& i, const DeviceImage<float>& d) override {
+    cpp_->gradients(g, i, d);
+  }
+  void runResiduals(DeviceImage<float4>&, DeviceImage<float>&, const LevelImages&, const LevelImages&,
+                    const DnaCamera&, const DnaWarp&, const DnaUncertainty&) override {
+    ADD_FAILURE() << "the pipeline ran its host loop though the backend has a tracker";
+  }
+  void runWeights(DeviceImage<float>&, const DeviceImage<float4>&, const DnaWhitening&) override {
+    ADD_FAILURE() << "the pipeline ran its host loop though the backend has a tracker";
+  }
+  ScaleSums runScale(const DeviceImage<float4>&, const DnaWhitening&) override {
+    ADD_FAILURE() << "the pipeline ran its host loop though the backend has a tracker";
+    return {};
+  }
+  NormalEquations runNormalEquations(const DeviceImage<float4>&, const DeviceImage<float>&, const DeviceImage<float>&,
+                                     const DnaWhitening&) override {
+    ADD_FAILURE() << "the pipeline ran its host loop though the backend has a tracker";
+    return {};
+  }
+  std::unique_ptr<Kernels> cpp_ = makeCppKernels();
+};
+
+TEST(DnaSlamTracker, ThePipelineTakesTheTrackersOutcome) {
+  auto data = openRgbdDataset("synthetic:room,noise=none,frames=3,width=320,height=240");
+  TrackerKernels kernels;
+  const std::unique_ptr<KernelTimer> timer = kernels.device().makeTimer(kKernelCount, TimingMode::events);
+  const Params params = paramsWith({{"weighting", "none"}});
+  Pipeline pipeline(kernels, params, data->depthSize(), *data->intrinsics(), *timer);
+  ASSERT_NE(kernels.tracker, nullptr);
+  EXPECT_EQ(kernels.rules_.nu, 0.0f);
+  EXPECT_EQ(kernels.rules_.scaleIterations, params.scaleIterations);
+
+  // Reference -> current: 1 cm along x; the last iteration at level 1 (160x120) with half its pixels.
+  TrackOutcome& outcome = kernels.tracker->outcome;
+  outcome.pose = {1, 0, 0, 0.01, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  outcome.iterations = 7;
+  outcome.lastLevel = 1;
+  outcome.last[DNA_NORMAL_VALID] = 160 * 120 / 2;
+  outcome.last[DNA_NORMAL_PHOTOMETRIC] = 0.04 * (160 * 120 / 2);
+  RgbdFrame frame;
+  ASSERT_TRUE(data->next(frame));
+  pipeline.processFrame(frame.depthMm.data(), frame.rgb.data());
+  EXPECT_EQ(kernels.tracker->calls, 0);  // the first frame defines the world
+  ASSERT_TRUE(data->next(frame));
+  const FrameStatus status = pipeline.processFrame(frame.depthMm.data(), frame.rgb.data());
+  EXPECT_EQ(kernels.tracker->calls, 1);
+  ASSERT_EQ(kernels.tracker->iterations.size(), size_t(pipeline.levels()));
+  for (int l = 0; l < pipeline.levels(); ++l) {
+    EXPECT_EQ(kernels.tracker->iterations[size_t(l)], iterationsAt(params, l));
+    EXPECT_EQ(kernels.tracker->widths[size_t(l)], 320u >> l);
+  }
+  EXPECT_TRUE(status.tracked);
+  EXPECT_EQ(status.iterations, 7);
+  EXPECT_FLOAT_EQ(status.residual, 0.2f);
+  EXPECT_FLOAT_EQ(status.validFraction, 0.5f);
+  // The camera -> world pose is the inverse of reference -> current.
+  EXPECT_NEAR(pipeline.pose().translation().x(), -0.01, 1e-12);
+
+  // No iteration ran: not tracked.
+  outcome.lastLevel = -1;
+  outcome.iterations = 0;
+  ASSERT_TRUE(data->next(frame));
+  EXPECT_FALSE(pipeline.processFrame(frame.depthMm.data(), frame.rgb.data()).tracked);
 }
 
 std::string dataFolder() {

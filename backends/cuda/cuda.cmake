@@ -12,6 +12,7 @@
 add_library(slamperf_backend_cuda STATIC
   cuda/device.cpp
   cuda/dnaslam.cpp
+  cuda/dnaslam_tracker.cpp
   cuda/icp.cpp
   cuda/kfusion.cpp
   cuda/runtime.cpp

@@ -2,7 +2,8 @@
 // backend's stream, of calls that dnaslam::Kernels has checked, and the checks of this backend's own
 // limits (32-bit pixel indices in the reductions). The reductions' scratch is allocated once, when
 // the kernels are made (thrust_by_key's expansion when an image first needs it, and again only for a
-// larger one); each reduction moves only its totals to the host, in one copy. Kernel times come from the device's timer (CudaTimer: events).
+// larger one); each reduction moves only its totals to the host, in one copy (cuda.tracking=device: the device
+// tracker keeps them on the device, cuda/dnaslam_tracker.h). Kernel times come from the device's timer (CudaTimer: events).
 #include "cuda/dnaslam.h"
 
 #include <fmt/format.h>
@@ -13,6 +14,7 @@
 #include "common/checks.h"
 #include "cuda/device.h"
 #include "cuda/dnaslam_launch.h"
+#include "cuda/dnaslam_tracker.h"
 #include "cuda/kfusion.h"
 
 namespace slamperf::cuda {
@@ -29,7 +31,10 @@ DnaLevelViews levelViews(const dnaslam::LevelImages& level) {
 class CudaDnaSlamKernels final : public dnaslam::Kernels {
  public:
   CudaDnaSlamKernels(int device, const DnaKernelTable& table, const DnaSlamOptions& options)
-      : context_(std::make_shared<Context>(device)), table_(table), reduction_(options.reduction) {
+      : context_(std::make_shared<Context>(device)),
+        table_(table),
+        reduction_(options.reduction),
+        tracking_(options.tracking) {
     const rt::DeviceProperties& p = context_->properties();
     try {
       rt::checkLaunch(table.probe(), fmt::format("loading the kernels on device {} ({})", device, describeDevice(p)));
@@ -55,6 +60,30 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
   }
 
   Device& device() override { return *device_; }
+
+  // The device tracker for cuda.tracking=device, on this backend's stream and reduction scratch.
+  std::unique_ptr<dnaslam::Tracker> makeTracker(const dnaslam::TrackRules& rules) override {
+    if (tracking_ == DnaTracking::host) return nullptr;
+    if (reduction_ != DnaReduction::shuffle && reduction_ != DnaReduction::grid)
+      throw Error(fmt::format("parameter 'cuda.tracking' = device: takes cuda.reduction shuffle or grid, not '{}'",
+                              kDnaReductionNames[int(reduction_)]));
+    return std::make_unique<DnaDeviceTracker>(context_, table_, scratch_, reduction_, rules);
+  }
+
+  // One update step on the device (dnaslam_tracker.h's runTrackUpdate).
+  void trackUpdate(DnaTrackState& state, DnaTrackStep step, int level, bool endsLevel) {
+    context_->makeCurrent();
+    DeviceMemory device(context_, sizeof(DnaTrackState), "device tracking update");
+    PinnedMemory host(context_, sizeof(DnaTrackState), "device tracking update");
+    std::memcpy(host.get(), &state, sizeof state);
+    const rt::Stream s = context_->stream();
+    rt::copyToDevice(device.get(), host.get(), sizeof state, s, "device tracking update");
+    rt::checkLaunch(table_.trackUpdate(s, device.as<DnaTrackState>(), step, level, endsLevel ? 1 : 0),
+                    "device tracking update");
+    rt::copyToHost(host.get(), device.get(), sizeof state, s, "device tracking update");
+    context_->synchronize("device tracking update");
+    std::memcpy(&state, host.get(), sizeof state);
+  }
 
  private:
   // Launches of calls that dnaslam::Kernels has checked.
@@ -140,6 +169,7 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
   std::shared_ptr<const Context> context_;
   const DnaKernelTable& table_;
   DnaReduction reduction_;
+  DnaTracking tracking_;
   std::unique_ptr<CudaDevice> device_;
   DeviceMemory partials_, ticket_, totals_, cubTemp_, thrustArena_, expansion_;
   PinnedMemory totalsHost_;
@@ -163,7 +193,15 @@ std::unique_ptr<dnaslam::Kernels> makeDnaSlamKernels(const ParamSet& params) {
     for (size_t i = 0; i < std::size(kDnaReductionNames); ++i)
       if (chosen == kDnaReductionNames[i]) options.reduction = DnaReduction(i);
   }
+  if (params.has("cuda.tracking"))
+    options.tracking = params.choice("cuda.tracking") == "device" ? DnaTracking::device : DnaTracking::host;
   return makeDnaSlamKernels(options);
+}
+
+void runTrackUpdate(dnaslam::Kernels& kernels, DnaTrackState& state, DnaTrackStep step, int level, bool endsLevel) {
+  auto* cuda = dynamic_cast<CudaDnaSlamKernels*>(&kernels);
+  if (!cuda) throw Error("the device tracking update needs the cuda backend's dnaslam kernels");
+  cuda->trackUpdate(state, step, level, endsLevel);
 }
 
 }  // namespace slamperf::cuda

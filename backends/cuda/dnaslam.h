@@ -34,6 +34,13 @@ constexpr bool isDeterministic(DnaReduction r) {
   return r == DnaReduction::grid || r == DnaReduction::thrust || r == DnaReduction::cub;
 }
 
+// Where a frame's Gauss-Newton runs: the `cuda.tracking` parameter.
+enum class DnaTracking {
+  host,    // the pipeline's loop: each reduction's totals to the host, the scale estimate and solve there
+  device,  // the device tracker (cuda/dnaslam_tracker.h): the whole loop queued, one round trip a frame
+};
+inline constexpr const char* kDnaTrackingNames[] = {"host", "device"};
+
 struct DnaSlamOptions {
   std::string device;             // as the `device` parameter: empty, an index, or part of a name
   bool fusedMultiplyAdd = false;  // the kernels built with nvcc's FMA contraction (else -fmad=false)
@@ -42,11 +49,13 @@ struct DnaSlamOptions {
   // same 30 addresses with every pixel, grid ends in one block adding every partial, and thrust, cub
   // and thrust_by_key take a second launch (and thrust_by_key a pass over 30 floats a pixel).
   DnaReduction reduction = DnaReduction::shuffle;
+  // host by default until the device tracker has been measured against it on a GPU.
+  DnaTracking tracking = DnaTracking::host;
 };
 
 // Throws slamperf::Error when there is no device or none matches `device` (listing the devices).
 std::unique_ptr<dnaslam::Kernels> makeDnaSlamKernels(const DnaSlamOptions& options);
-// From run parameters: `device`, and `cuda.fmad` and `cuda.reduction` when declared.
+// From run parameters: `device`, and `cuda.fmad`, `cuda.reduction` and `cuda.tracking` when declared.
 std::unique_ptr<dnaslam::Kernels> makeDnaSlamKernels(const ParamSet& params);
 
 }  // namespace slamperf::cuda

@@ -132,7 +132,7 @@ __global__ void __launch_bounds__(kDnaReduceThreads) atomicKernel(Terms terms, u
 // ---- shuffle: a block's sums by warp shuffles (reduce.cuh), one atomic per block per value --------
 
 template <class Terms>
-__global__ void __launch_bounds__(kDnaReduceThreads) shuffleKernel(Terms terms, unsigned pixels, double* totals) {
+__device__ __forceinline__ void shuffleReduce(const Terms& terms, unsigned pixels, double* totals) {
   double sums[Terms::N];
   accumulate(terms, pixels, sums);
   __shared__ double warpTotals[kReduceWarps][Terms::N];
@@ -140,16 +140,27 @@ __global__ void __launch_bounds__(kDnaReduceThreads) shuffleKernel(Terms terms, 
   if (threadIdx.x < Terms::N) atomicAdd(&totals[threadIdx.x], total);  // warp 0's lane k holds total k
 }
 
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads) shuffleKernel(Terms terms, unsigned pixels, double* totals) {
+  shuffleReduce(terms, pixels, totals);
+}
+
 // ---- grid: the same block sums, the partials added in block order by the last block -----------------
 
 template <class Terms>
-__global__ void __launch_bounds__(kDnaReduceThreads)
-    gridKernel(Terms terms, unsigned pixels, double* partials, unsigned* ticket, double* totals) {
+__device__ __forceinline__ void gridReduceTo(const Terms& terms, unsigned pixels, double* partials, unsigned* ticket,
+                                             double* totals) {
   double sums[Terms::N];
   accumulate(terms, pixels, sums);
   __shared__ double result[Terms::N];
   if (gridReduce<kReduceWarps>(sums, partials, ticket, result) && threadIdx.x < Terms::N)
     totals[threadIdx.x] = result[threadIdx.x];
+}
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads)
+    gridKernel(Terms terms, unsigned pixels, double* partials, unsigned* ticket, double* totals) {
+  gridReduceTo(terms, pixels, partials, ticket, totals);
 }
 
 // ---- the struct of values that thrust and cub reduce ------------------------------------------------
@@ -320,6 +331,107 @@ DnaLaunchResult reduceBy(rt::Stream s, DnaReduction method, const Terms& terms, 
   return int(cudaMemcpyAsync(hostTotals, scratch.totals, totalBytes, cudaMemcpyDeviceToHost, st));
 }
 
+// ---- the device tracker: the same kernels, their arguments read from the state -------------------------
+// Every thread of every block reads the flags first and the whole grid returns alike (no kernel
+// writes them but trackUpdateKernel, which runs alone between launches), so a skipped reduction
+// leaves the totals as they were (0) and never takes grid's ticket.
+
+__device__ __forceinline__ bool trackSkips(const DnaTrackState* state, int reweightStep) {
+  return state->levelDone || (reweightStep && state->scale.done);
+}
+
+__global__ void trackResidualsKernel(ImageView<float4> residual, ImageView<float> jacobian, DnaLevelViews ref,
+                                     DnaLevelViews cur, DnaCamera k, DnaUncertainty u, const DnaTrackState* state) {
+  if (trackSkips(state, 0)) return;
+  unsigned x, y;
+  if (!pixel(residual.size, x, y)) return;
+  const int w = int(residual.size.x), h = int(residual.size.y), i = int(x) + w * int(y);
+  residual(x, y) = dna_residualPixel(ref.intensity.data, ref.depth.data, ref.gradient.data, cur.intensity.data,
+                                     cur.depth.data, cur.gradient.data, w, h, int(x), int(y), k, state->warp, u,
+                                     jacobian.data + i, w * h);
+}
+
+__global__ void trackWeightsKernel(ImageView<float> weight, ImageView<const float4> residual,
+                                   const DnaTrackState* state) {
+  if (trackSkips(state, 0)) return;
+  unsigned x, y;
+  if (pixel(weight.size, x, y)) weight(x, y) = dna_weightPixel(residual(x, y), state->scale.result);
+}
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads)
+    trackShuffleKernel(Terms terms, const DnaWhitening* m, const DnaTrackState* state, int reweightStep,
+                       unsigned pixels, double* totals) {
+  if (trackSkips(state, reweightStep)) return;
+  terms.m = *m;
+  shuffleReduce(terms, pixels, totals);
+}
+
+template <class Terms>
+__global__ void __launch_bounds__(kDnaReduceThreads)
+    trackGridKernel(Terms terms, const DnaWhitening* m, const DnaTrackState* state, int reweightStep,
+                    unsigned pixels, double* partials, unsigned* ticket, double* totals) {
+  if (trackSkips(state, reweightStep)) return;
+  terms.m = *m;
+  gridReduceTo(terms, pixels, partials, ticket, totals);
+}
+
+// Shuffle adds into the totals: they are 0 here (the state starts so, trackUpdateKernel zeroes
+// what it consumes); grid overwrites them.
+template <class Terms>
+DnaLaunchResult reduceTracked(rt::Stream s, DnaReduction method, const Terms& terms, const DnaWhitening* m,
+                              const DnaTrackState* state, int reweightStep, unsigned pixels,
+                              const DnaReduceScratch& scratch, double* totals) {
+  const cudaStream_t st = stream(s);
+  const unsigned blocks = reduceBlocks(pixels);
+  if (method == DnaReduction::shuffle)
+    trackShuffleKernel<<<blocks, kDnaReduceThreads, 0, st>>>(terms, m, state, reweightStep, pixels, totals);
+  else if (method == DnaReduction::grid)
+    trackGridKernel<<<blocks, kDnaReduceThreads, 0, st>>>(terms, m, state, reweightStep, pixels, scratch.partials,
+                                                          scratch.ticket, totals);
+  else
+    return int(cudaErrorInvalidValue);
+  return launched();
+}
+
+template <int N>
+__device__ __forceinline__ void zero(double (&v)[N]) {
+  for (int k = 0; k < N; ++k) v[k] = 0;
+}
+
+// The host loop's steps between kernels (dnaslam/solve.h, the same code), on the state.
+__global__ void trackUpdateKernel(DnaTrackState* state, DnaTrackStep step, int level, int endsLevel) {
+  if (threadIdx.x != 0 || blockIdx.x != 0) return;
+  DnaTrackState& t = *state;
+  switch (step) {
+    case kTrackSampleScale:
+      if (t.levelDone) return;
+      startScale(t.scale, t.scaleTotals, t.nu);
+      zero(t.scaleTotals);
+      return;
+    case kTrackScaleStep:
+      if (t.levelDone || t.scale.done) return;
+      scaleStep(t.scale, t.scaleTotals, t.nu, t.scaleTolerance);
+      zero(t.scaleTotals);
+      return;
+    case kTrackSolve:
+      if (!t.levelDone) {
+        for (int k = 0; k < DNA_NORMAL_TERMS; ++k) t.last[k] = t.normalTotals[k];
+        zero(t.normalTotals);
+        bool cholesky = false;
+        const double norm = solveAndUpdate(t.last, t.pose, cholesky);
+        ++t.solvePath[cholesky ? 0 : 1];
+        t.warp = warpOf(t.pose);
+        ++t.iterations;
+        t.lastLevel = level;
+        if (norm < t.convergence) t.levelDone = 1;  // as the host loop's break
+        t.scale.done = 0;                           // the next iteration's scale estimate
+      }
+      if (endsLevel) t.levelDone = t.scale.done = 0;
+      return;
+  }
+}
+
 // ---- launch functions ---------------------------------------------------------------------------------
 
 DnaLaunchResult probe() {
@@ -385,12 +497,48 @@ DnaLaunchResult launchNormalEquations(rt::Stream s, DnaReduction method, ImageVi
                   scratch, hostTotals);
 }
 
+DnaLaunchResult launchTrackResiduals(rt::Stream s, ImageView<float4> residual, ImageView<float> jacobian,
+                                     const DnaLevelViews& reference, const DnaLevelViews& current,
+                                     const DnaCamera& camera, const DnaUncertainty& uncertainty,
+                                     const DnaTrackState* state) {
+  return launchOverImage(s, residual.size, kImageBlock, trackResidualsKernel, residual, jacobian, reference, current,
+                         camera, uncertainty, state);
+}
+
+DnaLaunchResult launchTrackWeights(rt::Stream s, ImageView<float> weight, ImageView<const float4> residual,
+                                   const DnaTrackState* state) {
+  return launchOverImage(s, weight.size, kImageBlock, trackWeightsKernel, weight, residual, state);
+}
+
+DnaLaunchResult launchTrackScale(rt::Stream s, DnaReduction method, ImageView<const float4> residual,
+                                 const DnaWhitening* whitening, int reweightStep, DnaTrackState* state,
+                                 const DnaReduceScratch& scratch) {
+  // The whitening is read on the device (terms.m is replaced there).
+  return reduceTracked(s, method, ScaleTerms{residual.data, DnaWhitening{}}, whitening, state, reweightStep,
+                       residual.size.x * residual.size.y, scratch, state->scaleTotals);
+}
+
+DnaLaunchResult launchTrackNormalEquations(rt::Stream s, DnaReduction method, ImageView<const float4> residual,
+                                           ImageView<const float> jacobian, ImageView<const float> weight,
+                                           DnaTrackState* state, const DnaReduceScratch& scratch) {
+  const unsigned pixels = residual.size.x * residual.size.y;
+  return reduceTracked(s, method, NormalTerms{residual.data, jacobian.data, weight.data, pixels, DnaWhitening{}},
+                       &state->scale.result, state, 0, pixels, scratch, state->normalTotals);
+}
+
+DnaLaunchResult launchTrackUpdate(rt::Stream s, DnaTrackState* state, DnaTrackStep step, int level, int endsLevel) {
+  trackUpdateKernel<<<1, 32, 0, stream(s)>>>(state, step, level, endsLevel);
+  return launched();
+}
+
 }  // namespace
 
 const DnaKernelTable& dnaslamTable() {
   static const DnaKernelTable t = {
       SLAMPERF_CUDA_VARIANT_NAME, probe,          cubTempBytes, launchPreprocess, launchPyramid, launchGradients,
       launchResiduals,            launchWeights, launchScale,  launchNormalEquations,
+      launchTrackResiduals,       launchTrackWeights, launchTrackScale, launchTrackNormalEquations,
+      launchTrackUpdate,
   };
   return t;
 }

@@ -13,6 +13,7 @@
 #include "cuda/dnaslam.h"
 #include "cuda/runtime.h"
 #include "dnaslam/math.h"
+#include "dnaslam/solve.h"
 
 namespace slamperf::cuda {
 
@@ -41,6 +42,32 @@ struct DnaReduceScratch {
 struct DnaLevelViews {
   ImageView<const float> intensity, depth;
   ImageView<const float> gradient;  // DNA_GRADIENT_PLANES planes of intensity's size
+};
+
+// The device tracker's state (cuda/dnaslam_tracker.h), in device memory for a frame: the host fills
+// it once at the start and reads it once at the end. The reductions write their totals here, the
+// update kernel (DnaTrackStep) consumes them (and zeroes them for the next reduction) and sets the
+// flags the later launches read first.
+struct DnaTrackState {
+  double pose[16];                        // reference -> current camera, row-major
+  dnaslam::DnaWarp warp;                  // float(pose): what the next residuals read
+  dnaslam::ScaleEstimate scale;           // the level's scale estimate (its `done`: this iteration's stopped)
+  dnaslam::DnaWhitening sample;           // dnaslam::sampleWhitening(): the sample covariance's reduction
+  double scaleTotals[4];                  // the last scale reduction's sums (0 once consumed)
+  double normalTotals[DNA_NORMAL_TERMS];  // the last normal equations' sums (0 once consumed)
+  double last[DNA_NORMAL_TERMS];          // the normal equations of the last iteration solved
+  float convergence, nu, scaleTolerance;  // the TrackRules'
+  int levelDone;                          // the level converged: its later launches return at once
+  int iterations;                         // solved, over all levels
+  int lastLevel;                          // of the last iteration solved (-1: none)
+  int solvePath[2];                       // iterations solved by Cholesky, by the pseudo-inverse
+};
+
+// What the update kernel does (one thread, between two launches).
+enum DnaTrackStep : int {
+  kTrackSampleScale,  // after the sample covariance's reduction: startScale
+  kTrackScaleStep,    // after a re-weighted scale reduction: scaleStep (nothing once scale.done)
+  kTrackSolve,        // after the normal equations: solveAndUpdate, the warp, the convergence test
 };
 
 // cudaError_t, as an int (0: success); rt::checkLaunch turns it into an Error naming the kernel.
@@ -79,6 +106,28 @@ struct DnaKernelTable {
                                      ImageView<const float> jacobian, ImageView<const float> weight,
                                      const dnaslam::DnaWhitening& whitening, const DnaReduceScratch& scratch,
                                      double* hostTotals);
+
+  // ---- the device tracker's launches: arguments from the state in device memory ----
+  // Each returns at once (every block, after reading the flags) once state->levelDone is set, and
+  // the re-weighted scale reductions (reweightStep 1) once state->scale.done is too.
+  DnaLaunchResult (*trackResiduals)(rt::Stream, ImageView<float4> residual, ImageView<float> jacobian,
+                                    const DnaLevelViews& reference, const DnaLevelViews& current,
+                                    const dnaslam::DnaCamera& camera, const dnaslam::DnaUncertainty& uncertainty,
+                                    const DnaTrackState* state);
+  DnaLaunchResult (*trackWeights)(rt::Stream, ImageView<float> weight, ImageView<const float4> residual,
+                                  const DnaTrackState* state);
+  // The method's sums (shuffle or grid only; another gives cudaErrorInvalidValue) into
+  // state->scaleTotals, under *whitening (a device address in the state).
+  DnaLaunchResult (*trackScale)(rt::Stream, DnaReduction method, ImageView<const float4> residual,
+                                const dnaslam::DnaWhitening* whitening, int reweightStep, DnaTrackState* state,
+                                const DnaReduceScratch& scratch);
+  // ... into state->normalTotals, under state->scale.result.
+  DnaLaunchResult (*trackNormalEquations)(rt::Stream, DnaReduction method, ImageView<const float4> residual,
+                                          ImageView<const float> jacobian, ImageView<const float> weight,
+                                          DnaTrackState* state, const DnaReduceScratch& scratch);
+  // One thread: `step` at pyramid level `level`; endsLevel (the level's last iteration, with
+  // kTrackSolve) clears the flags for the next level.
+  DnaLaunchResult (*trackUpdate)(rt::Stream, DnaTrackState* state, DnaTrackStep step, int level, int endsLevel);
 };
 
 const DnaKernelTable& exactDnaSlamKernels();

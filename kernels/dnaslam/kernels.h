@@ -6,6 +6,8 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <vector>
 
 #include "common/device.h"
 #include "common/types.h"
@@ -68,6 +70,53 @@ struct LevelImages {
 using ScaleSums = std::array<double, 4>;
 using NormalEquations = std::array<double, DNA_NORMAL_TERMS>;
 
+// ---- a frame's whole Gauss-Newton inside the backend (optional) ----
+
+// The tracking loop's rules, from Params (Pipeline makes them once; its host loop and every Tracker
+// follow them). Per level, up to its iteration limit: residuals at the pose; the scale estimate
+// (the sample covariance when freshCovariance(i), then, with robust weights, up to scaleIterations
+// re-weighted steps until Sigma changes by less than scaleTolerance); weights; normal equations;
+// solve and pose update; the level stops once the update's norm is below convergence.
+struct TrackRules {
+  float convergence;
+  float nu;  // 0: no robust weights (weighting=none)
+  int scaleIterations;
+  float scaleTolerance;
+  DnaUncertainty uncertainty;
+  // Iteration i of a level starts its scale estimate from the sample covariance.
+  bool freshCovariance(int iteration) const { return iteration == 0 || nu <= 0; }
+  // The scale estimate iterates (Student-t weights) after the sample covariance.
+  bool reweighted() const { return nu > 0; }
+};
+
+// One pyramid level of a frame pair, with the images the iterations write.
+struct TrackLevel {
+  LevelImages reference, current;
+  DeviceImage<float4>* residual;
+  DeviceImage<float>* jacobian;
+  DeviceImage<float>* weight;
+  DnaCamera camera;
+  int iterations;  // the level's limit (iterationsAt)
+};
+
+struct TrackOutcome {
+  std::array<double, 16> pose{};  // reference -> current camera, row-major
+  int iterations = 0;             // over all levels
+  int lastLevel = -1;             // the level of the last iteration that ran (-1: none ran)
+  std::array<double, DNA_NORMAL_TERMS> last{};  // that iteration's normal equations
+};
+
+// Runs the pipeline's coarse-to-fine loop (TrackRules) in the backend, so that a frame's tracking
+// crosses to the host once, not once per reduction.
+class Tracker {
+ public:
+  virtual ~Tracker() = default;
+  // levels[0] is the finest; runs from the coarsest. From `pose`; waits for the result. Times its
+  // kernels into `timer` as the pipeline would.
+  virtual TrackOutcome track(const std::vector<TrackLevel>& levels, const std::array<double, 16>& pose,
+                             KernelTimer& timer) = 0;
+};
+
 // The kernels. Images live in the backend's memory; only scale() and normalEquations() cross to
 // the host (4 and 30 numbers), where the pipeline estimates Sigma and solves the 6x6 system. Each
 // public call checks its arguments first (kernels.cpp: images that are not allocated or empty,
@@ -102,6 +151,13 @@ class Kernels : public SetKernels {
   // The sums of dna_normalTerms over the image.
   NormalEquations normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
                                   const DeviceImage<float>& weight, const DnaWhitening& whitening);
+
+  // A tracker following `rules`, or null: the pipeline then runs the loop itself, with the scale
+  // estimate and the solve on the host.
+  virtual std::unique_ptr<Tracker> makeTracker(const TrackRules& rules) {
+    (void)rules;
+    return nullptr;
+  }
 
  protected:
   // The backend's kernels, called with arguments the public calls have checked.

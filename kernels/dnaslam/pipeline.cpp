@@ -1,5 +1,6 @@
 #include "dnaslam/pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -35,12 +36,16 @@ DnaCamera coarserCamera(const DnaCamera& c) {
 }
 
 DnaWarp toWarp(const Eigen::Isometry3d& transform) {
-  DnaWarp w;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) w.r[3 * r + c] = float(transform.matrix()(r, c));
-    w.t[r] = float(transform.matrix()(r, 3));
-  }
-  return w;
+  double pose[16];
+  toRowMajor(transform, pose);
+  return warpOf(pose);
+}
+
+TrackRules trackRules(const Params& params) {
+  const float nu = params.weighting == Weighting::none ? 0.0f : params.nu;
+  const DnaUncertainty uncertainty{params.sigma0, params.sigma1, params.sigma2, params.edge,
+                                   params.weighting == Weighting::dna ? 1 : 0};
+  return {params.convergence, nu, params.scaleIterations, params.scaleTolerance, uncertainty};
 }
 
 Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intrinsics camera, KernelTimer& timer)
@@ -62,8 +67,7 @@ Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intr
   const Intrinsics k = params.camera ? *params.camera : camera;
   cameras_.push_back({k.fx, k.fy, k.cx, k.cy});
   for (int l = 1; l < levels; ++l) cameras_.push_back(coarserCamera(cameras_.back()));
-  uncertainty_ = {params.sigma0, params.sigma1, params.sigma2, params.edge, params.weighting == Weighting::dna ? 1 : 0};
-  nu_ = params.weighting == Weighting::none ? 0.0f : params.nu;
+  rules_ = trackRules(params);
 
   Device& dev = kernels.device();
   rgb_ = DeviceImage<uint8_t>(dev, {3 * inputSize.x, inputSize.y});
@@ -77,6 +81,7 @@ Pipeline::Pipeline(Kernels& kernels, const Params& params, uint2 inputSize, Intr
     jacobian_.emplace_back(dev, jacobianSize(size));
     weight_.emplace_back(dev, size);
   }
+  tracker_ = kernels.makeTracker(rules_);
 }
 
 void Pipeline::preprocess(Frame& frame, const uint16_t* depthMm, const uint8_t* rgb) {
@@ -92,56 +97,78 @@ void Pipeline::preprocess(Frame& frame, const uint16_t* depthMm, const uint8_t* 
   for (Level& level : frame) timedCall(timer_, kGradients, [&] { kernels_.gradients(level.gradient, level.intensity, level.depth); });
 }
 
-DnaWhitening Pipeline::estimateScale(int l, Covariance& sigma, bool fresh) {
+DnaWhitening Pipeline::estimateScale(int l, int iteration, ScaleEstimate& estimate) {
   const DeviceImage<float4>& residual = residual_[size_t(l)];
-  if (fresh || nu_ <= 0) {
+  if (rules_.freshCovariance(iteration)) {
     ScaleSums sums{};
-    timedCall(timer_, kScale, [&] { sums = kernels_.scale(residual, whiteningOf({1, 0, 1}, 0.0f)); });
-    sigma = covarianceOf(sums);
-    if (nu_ <= 0) return whiteningOf(sigma, 0.0f);
+    timedCall(timer_, kScale, [&] { sums = kernels_.scale(residual, sampleWhitening()); });
+    startScale(estimate, sums.data(), rules_.nu);
   }
-  for (int i = 0; i < params_.scaleIterations; ++i) {
-    ScaleSums sums{};
-    timedCall(timer_, kScale, [&] { sums = kernels_.scale(residual, whiteningOf(sigma, nu_)); });
-    const Covariance next = covarianceOf(sums);
-    const double change = relativeChange(next, sigma);
-    sigma = next;
-    if (!(change >= params_.scaleTolerance)) break;
+  if (rules_.reweighted()) {
+    estimate.done = 0;
+    for (int i = 0; i < rules_.scaleIterations && !estimate.done; ++i) {
+      ScaleSums sums{};
+      timedCall(timer_, kScale, [&] { sums = kernels_.scale(residual, estimate.next); });
+      scaleStep(estimate, sums.data(), rules_.nu, rules_.scaleTolerance);
+    }
   }
-  return whiteningOf(sigma, nu_);
+  return estimate.result;
+}
+
+std::vector<TrackLevel> Pipeline::trackLevels() {
+  const Frame& reference = frames_[reference_];
+  const Frame& current = frames_[1 - reference_];
+  std::vector<TrackLevel> levels;
+  for (int l = 0; l < this->levels(); ++l)
+    levels.push_back({reference[l].images(), current[l].images(), &residual_[l], &jacobian_[l], &weight_[l],
+                      cameras_[l], iterationsAt(params_, l)});
+  return levels;
+}
+
+TrackOutcome Pipeline::trackOnHost(const std::array<double, 16>& initial) {
+  const std::vector<TrackLevel> levels = trackLevels();
+  TrackOutcome out;
+  double pose[16];
+  std::copy(initial.begin(), initial.end(), pose);
+  for (int l = int(levels.size()) - 1; l >= 0; --l) {
+    const TrackLevel& level = levels[size_t(l)];
+    ScaleEstimate estimate{};
+    for (int i = 0; i < level.iterations; ++i) {
+      const DnaWarp warp = warpOf(pose);
+      timedCall(timer_, kResiduals, [&] {
+        kernels_.residuals(*level.residual, *level.jacobian, level.reference, level.current, level.camera, warp,
+                           rules_.uncertainty);
+      });
+      const DnaWhitening whitening = estimateScale(l, i, estimate);
+      timedCall(timer_, kWeights, [&] { kernels_.weights(*level.weight, *level.residual, whitening); });
+      timedCall(timer_, kNormalEquations, [&] {
+        out.last = kernels_.normalEquations(*level.residual, *level.jacobian, *level.weight, whitening);
+      });
+      out.lastLevel = l;
+      double step = 0;
+      timedCall(timer_, kSolve, [&] { step = solveAndUpdate(out.last, pose); });
+      ++out.iterations;
+      if (step < rules_.convergence) break;
+    }
+  }
+  std::copy(pose, pose + 16, out.pose.begin());
+  return out;
 }
 
 bool Pipeline::track(Eigen::Isometry3d& transform, FrameStatus& status) {
-  const Frame& reference = frames_[reference_];
-  const Frame& current = frames_[1 - reference_];
-  double pose[16];
-  toRowMajor(transform, pose);
-  NormalEquations last{};
-  int lastLevel = -1;
-  for (int l = levels() - 1; l >= 0; --l) {
-    Covariance sigma;
-    for (int i = 0; i < iterationsAt(params_, l); ++i) {
-      const DnaWarp warp = toWarp(fromRowMajor(pose));
-      timedCall(timer_, kResiduals, [&] {
-        kernels_.residuals(residual_[l], jacobian_[l], reference[l].images(), current[l].images(), cameras_[l], warp,
-                           uncertainty_);
-      });
-      const DnaWhitening whitening = estimateScale(l, sigma, i == 0);
-      timedCall(timer_, kWeights, [&] { kernels_.weights(weight_[l], residual_[l], whitening); });
-      timedCall(timer_, kNormalEquations,
-            [&] { last = kernels_.normalEquations(residual_[l], jacobian_[l], weight_[l], whitening); });
-      lastLevel = l;
-      double step = 0;
-      timedCall(timer_, kSolve, [&] { step = solveAndUpdate(last, pose); });
-      ++status.iterations;
-      if (step < params_.convergence) break;
-    }
-  }
-  if (lastLevel < 0) return false;  // every level has 0 iterations: nothing was estimated
-  const double valid = last[DNA_NORMAL_VALID];
-  status.residual = valid > 0 ? float(std::sqrt(last[DNA_NORMAL_PHOTOMETRIC] / valid)) : INFINITY;
-  status.validFraction = float(valid / double(residual_[lastLevel].count()));
-  transform = fromRowMajor(pose);
+  double initial[16];
+  toRowMajor(transform, initial);
+  std::array<double, 16> pose;
+  std::copy(initial, initial + 16, pose.begin());
+  const TrackOutcome out = tracker_ ? tracker_->track(trackLevels(), pose, timer_) : trackOnHost(pose);
+  status.iterations += out.iterations;
+  if (out.lastLevel < 0) return false;  // every level has 0 iterations: nothing was estimated
+  const double valid = out.last[DNA_NORMAL_VALID];
+  status.residual = valid > 0 ? float(std::sqrt(out.last[DNA_NORMAL_PHOTOMETRIC] / valid)) : INFINITY;
+  status.validFraction = float(valid / double(residual_[size_t(out.lastLevel)].count()));
+  double result[16];
+  std::copy(out.pose.begin(), out.pose.end(), result);
+  transform = fromRowMajor(result);
   return status.validFraction >= params_.minValidFraction && isFinite(transform);
 }
 

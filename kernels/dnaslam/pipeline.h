@@ -5,6 +5,8 @@
 // Kernels interface and never touches pixels itself.
 #pragma once
 
+#include <array>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -28,6 +30,8 @@ struct FrameStatus {
 DnaCamera coarserCamera(const DnaCamera& camera);
 // The warp of a rigid transform (reference -> current camera).
 DnaWarp toWarp(const Eigen::Isometry3d& transform);
+// The tracking loop's rules of these parameters (nu 0 for weighting=none).
+TrackRules trackRules(const Params& params);
 
 class Pipeline {
  public:
@@ -57,18 +61,23 @@ class Pipeline {
   void preprocess(Frame& frame, const uint16_t* depthMm, const uint8_t* rgb);
   // Estimates reference -> current from `initial`; fills the status' iteration count and last
   // residual. Returns whether enough pixels had residuals and the result is finite.
+  // Runs on the backend's Tracker when it has one, else on the host (trackOnHost).
   bool track(Eigen::Isometry3d& transform, FrameStatus& status);
-  // Sigma for level l's current residuals, updated in place (from the sample covariance when
-  // `fresh`), and its whitening.
-  DnaWhitening estimateScale(int level, Covariance& sigma, bool fresh);
+  // This frame pair's levels, as a Tracker takes them.
+  std::vector<TrackLevel> trackLevels();
+  // The loop of TrackRules with the scale estimate and the solve on the host.
+  TrackOutcome trackOnHost(const std::array<double, 16>& pose);
+  // The scale estimate of level l's current residuals at the level's iteration `iteration`,
+  // continued in `estimate`; returns the whitening weights and normal equations take.
+  DnaWhitening estimateScale(int level, int iteration, ScaleEstimate& estimate);
 
   Kernels& kernels_;
   Params params_;
   KernelTimer& timer_;
   uint2 size_;
   std::vector<DnaCamera> cameras_;  // per level
-  DnaUncertainty uncertainty_;
-  float nu_;  // 0 for weighting=none
+  TrackRules rules_;
+  std::unique_ptr<Tracker> tracker_;  // the backend's own loop, if it has one
 
   DeviceImage<uint8_t> rgb_;
   DeviceImage<uint16_t> depthMm_;

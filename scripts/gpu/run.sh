@@ -20,7 +20,8 @@
 #             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes; and
 #                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction
 #             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
-#                        cuda.reduction, opencl, openmp and cpp
+#                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device),
+#                        opencl, openmp and cpp
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
 #                        builds the baseline, then the bench filter SLAMPERF_GPU_COMPARE_FILTER
@@ -293,19 +294,25 @@ stage_bench() {
 }
 
 # dnaslam on the RGB-D copy's frames (SLAMPERF_GPU_DNASLAM_FRAMES, default all): cuda with each
-# cuda.reduction (SLAMPERF_GPU_REDUCTIONS narrows them), then opencl, openmp and cpp, into
-# runs-dnaslam/<name>.
+# cuda.reduction (SLAMPERF_GPU_REDUCTIONS narrows them), cuda with each cuda.tracking (the default
+# reduction; tracking-host is the host loop, tracking-device the device tracker), then opencl, openmp
+# and cpp, into runs-dnaslam/<name>.
 stage_dnaslam() {
   [ -f "$tum_rgbd/rgb.txt" ] || { echo "no $tum_rgbd/rgb.txt (scripts/gpu/run.sh --pack-data): skipped"; return 0; }
-  local name out backend
-  for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} opencl openmp cpp; do
+  local name out backend param
+  for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} tracking-host tracking-device \
+    opencl openmp cpp; do
     backend=cuda
-    case $name in opencl | openmp | cpp) backend=$name ;; esac
+    param="cuda.reduction=$name"
+    case $name in
+      opencl | openmp | cpp) backend=$name param= ;;
+      tracking-*) param="cuda.tracking=${name#tracking-}" ;;
+    esac
     out=$results/runs-dnaslam/$name
     rm -rf "$out"
     step "dnaslam-$name" 300 "$results/dnaslam-$name.log" "$bin" run dnaslam --backend "$backend" \
       --dataset "tum:$tum_rgbd" ${SLAMPERF_GPU_DNASLAM_FRAMES:+--frames $SLAMPERF_GPU_DNASLAM_FRAMES} \
-      --out "$out" $([ "$backend" = cuda ] && echo "--param cuda.reduction=$name")
+      --out "$out" ${param:+--param $param}
   done
 }
 
@@ -479,7 +486,7 @@ if dna:
     kernels = ["preprocess", "pyramid", "gradients", "residuals", "weights", "scale", "normalEquations", "solve"]
     print("\n==== slamperf run dnaslam, fr1_rpy_250_rgbd: ms per frame (computation mean, median; kernels' "
           "calls added)")
-    print(f"  {'run':14} {'comp':>7} {'median':>7} " + " ".join(f"{k[:8]:>8}" for k in kernels) +
+    print(f"  {'run':16} {'comp':>7} {'median':>7} " + " ".join(f"{k[:8]:>8}" for k in kernels) +
           f" {'RPE m/s':>8} {'deg/s':>6}")
     for path in dna:
         j = load(path)
@@ -489,7 +496,7 @@ if dna:
         comp = j.get("computation", {})
         rpe = j.get("accuracy", {}).get("rpe", {})
         per = [(j.get("kernels", {}).get(k, {}).get("total_ms") or 0) / frames for k in kernels]
-        print(f"  {os.path.basename(os.path.dirname(path)):14} {comp.get('mean_ms', 0):7.3f} "
+        print(f"  {os.path.basename(os.path.dirname(path)):16} {comp.get('mean_ms', 0):7.3f} "
               f"{comp.get('median_ms', 0):7.3f} " + " ".join(f"{v:8.4f}" for v in per) +
               f" {rpe.get('rmse_m_per_s', float('nan')):8.4f} {rpe.get('rmse_deg_per_s', float('nan')):6.2f}"
               + ("" if j.get("status") == "complete" else f"  ({j.get('status')})"))
