@@ -1,8 +1,9 @@
 // The DNA-SLAM pipeline: per frame, preprocessing (intensity, metric depth, a pyramid, gradients),
 // then coarse-to-fine Gauss-Newton against the reference frame (the previous frame, or a keyframe):
 // per iteration residuals, the scale estimate (a few reductions), weights, the normal equations
-// (one reduction to the host) and the 6x6 solve on the host. It drives any backend through the
-// Kernels interface and never touches pixels itself.
+// (one reduction to the host) and the 6x6 solve on the host (TrackRules, kernels.h); or, where the
+// backend has a Tracker (makeTracker), that whole loop in the backend, one round trip a frame. It
+// drives any backend through the Kernels interface and never touches pixels itself.
 #pragma once
 
 #include <array>
