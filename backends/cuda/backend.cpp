@@ -39,7 +39,7 @@ void registerCudaBackend(BackendRegistry& registry) {
         "in order by the last block: deterministic), thrust (transform_reduce), thrust_by_key (reduce_by_key over "
         "a pixel x value expansion), cub (BlockReduce, then DeviceReduce)",
         {"atomic", "shuffle", "grid", "thrust", "thrust_by_key", "cub"}},
-       {"cuda.tracking", ParamType::choice, "host", 0, 0,
+       {"cuda.tracking", ParamType::choice, "device", 0, 0,
         "CUDA: where Gauss-Newton runs: host (every reduction's sums to the host, scale and solve there) or device "
         "(the frame's whole loop queued on the GPU, one round trip a frame; takes cuda.reduction shuffle or grid)",
         {"host", "device"}}},

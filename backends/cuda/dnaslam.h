@@ -49,8 +49,8 @@ struct DnaSlamOptions {
   // same 30 addresses with every pixel, grid ends in one block adding every partial, and thrust, cub
   // and thrust_by_key take a second launch (and thrust_by_key a pass over 30 floats a pixel).
   DnaReduction reduction = DnaReduction::shuffle;
-  // host by default until the device tracker has been measured against it on a GPU.
-  DnaTracking tracking = DnaTracking::host;
+  // device by default: 2.85 ms a frame against host's 3.35 on an H200 (docs/PERFORMANCE.md).
+  DnaTracking tracking = DnaTracking::device;
 };
 
 // Throws slamperf::Error when there is no device or none matches `device` (listing the devices).

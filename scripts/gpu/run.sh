@@ -294,16 +294,17 @@ stage_bench() {
 }
 
 # dnaslam on the RGB-D copy's frames (SLAMPERF_GPU_DNASLAM_FRAMES, default all): cuda with each
-# cuda.reduction (SLAMPERF_GPU_REDUCTIONS narrows them), cuda with each cuda.tracking (the default
-# reduction; tracking-host is the host loop, tracking-device the device tracker), then opencl, openmp
-# and cpp, into runs-dnaslam/<name>.
+# cuda.reduction in the host loop (cuda.tracking=host: the device tracker takes shuffle and grid
+# only; SLAMPERF_GPU_REDUCTIONS narrows them), cuda with each cuda.tracking (the default reduction;
+# tracking-host is the host loop, tracking-device the device tracker), then opencl, openmp and cpp,
+# into runs-dnaslam/<name>.
 stage_dnaslam() {
   [ -f "$tum_rgbd/rgb.txt" ] || { echo "no $tum_rgbd/rgb.txt (scripts/gpu/run.sh --pack-data): skipped"; return 0; }
   local name out backend param
   for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} tracking-host tracking-device \
     opencl openmp cpp; do
     backend=cuda
-    param="cuda.reduction=$name"
+    param="cuda.reduction=$name --param cuda.tracking=host"
     case $name in
       opencl | openmp | cpp) backend=$name param= ;;
       tracking-*) param="cuda.tracking=${name#tracking-}" ;;
