@@ -65,7 +65,8 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
   std::unique_ptr<dnaslam::Tracker> makeTracker(const dnaslam::TrackRules& rules) override {
     if (tracking_ == DnaTracking::host) return nullptr;
     if (reduction_ != DnaReduction::shuffle && reduction_ != DnaReduction::grid)
-      throw Error(fmt::format("parameter 'cuda.tracking' = device: takes cuda.reduction shuffle or grid, not '{}'",
+      throw Error(fmt::format("parameter 'cuda.tracking' = device (the default): takes cuda.reduction shuffle or "
+                              "grid, not '{}' (set cuda.tracking=host for it)",
                               kDnaReductionNames[int(reduction_)]));
     return std::make_unique<DnaDeviceTracker>(context_, table_, scratch_, reduction_, rules);
   }
