@@ -1,5 +1,6 @@
 #include "dnaslam/pipeline.h"
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 
@@ -11,15 +12,17 @@ namespace slamperf::dnaslam {
 
 namespace {
 
-void toRowMajor(const Eigen::Isometry3d& t, double (&m)[16]) {
+std::array<double, 16> toRowMajor(const Eigen::Isometry3d& t) {
+  std::array<double, 16> m;
   for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m[4 * r + c] = t.matrix()(r, c);
+    for (int c = 0; c < 4; ++c) m[size_t(4 * r + c)] = t.matrix()(r, c);
+  return m;
 }
 
-Eigen::Isometry3d fromRowMajor(const double (&m)[16]) {
+Eigen::Isometry3d fromRowMajor(const std::array<double, 16>& m) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) t.matrix()(r, c) = m[4 * r + c];
+    for (int c = 0; c < 4; ++c) t.matrix()(r, c) = m[size_t(4 * r + c)];
   return t;
 }
 
@@ -36,8 +39,9 @@ DnaCamera coarserCamera(const DnaCamera& c) {
 }
 
 DnaWarp toWarp(const Eigen::Isometry3d& transform) {
+  const std::array<double, 16> m = toRowMajor(transform);
   double pose[16];
-  toRowMajor(transform, pose);
+  std::copy(m.begin(), m.end(), pose);
   return warpOf(pose);
 }
 
@@ -156,19 +160,14 @@ TrackOutcome Pipeline::trackOnHost(const std::array<double, 16>& initial) {
 }
 
 bool Pipeline::track(Eigen::Isometry3d& transform, FrameStatus& status) {
-  double initial[16];
-  toRowMajor(transform, initial);
-  std::array<double, 16> pose;
-  std::copy(initial, initial + 16, pose.begin());
-  const TrackOutcome out = tracker_ ? tracker_->track(trackLevels(), pose, timer_) : trackOnHost(pose);
+  const std::array<double, 16> initial = toRowMajor(transform);
+  const TrackOutcome out = tracker_ ? tracker_->track(trackLevels(), initial, timer_) : trackOnHost(initial);
   status.iterations += out.iterations;
   if (out.lastLevel < 0) return false;  // every level has 0 iterations: nothing was estimated
   const double valid = out.last[DNA_NORMAL_VALID];
   status.residual = valid > 0 ? float(std::sqrt(out.last[DNA_NORMAL_PHOTOMETRIC] / valid)) : INFINITY;
   status.validFraction = float(valid / double(residual_[size_t(out.lastLevel)].count()));
-  double result[16];
-  std::copy(out.pose.begin(), out.pose.end(), result);
-  transform = fromRowMajor(result);
+  transform = fromRowMajor(out.pose);
   return status.validFraction >= params_.minValidFraction && isFinite(transform);
 }
 
