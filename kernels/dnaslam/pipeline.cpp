@@ -1,7 +1,7 @@
 #include "dnaslam/pipeline.h"
 
-#include <array>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <fmt/format.h>
