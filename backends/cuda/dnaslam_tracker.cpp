@@ -1,7 +1,9 @@
 #include "cuda/dnaslam_tracker.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <utility>
 
 #include "common/checks.h"
@@ -35,7 +37,11 @@ DnaDeviceTracker::DnaDeviceTracker(std::shared_ptr<const Context> context, const
 
 DnaDeviceTracker::~DnaDeviceTracker() {
   if (!rt::tryUseDevice(context_->device())) return;
-  for (rt::Event e : marks_) rt::destroyEvent(e);
+  for (CapturedFrame& f : frames_) {
+    rt::destroyGraphExec(f.exec);
+    rt::destroyGraph(f.graph);
+    for (rt::Event e : f.marks) rt::destroyEvent(e);
+  }
 }
 
 // A frame's tracking, queued on the stream: state in, every level's iterations, state out.
@@ -87,6 +93,50 @@ void DnaDeviceTracker::enqueue(const std::vector<TrackLevel>& levels, Timed&& ti
   timed(kSolve, [&] { rt::copyToHost(output_.get(), d, sizeof(DnaTrackState), s, kWhat); });
 }
 
+DnaDeviceTracker::CapturedFrame& DnaDeviceTracker::captured(const std::vector<TrackLevel>& levels) {
+  std::vector<uint64_t> key;
+  auto bits = [](float v) {
+    uint32_t b;
+    std::memcpy(&b, &v, sizeof b);
+    return uint64_t(b);
+  };
+  for (const TrackLevel& l : levels) {
+    for (const void* p : std::initializer_list<const void*>{devicePointer(std::as_const(*l.residual)), devicePointer(std::as_const(*l.jacobian)),
+                          devicePointer(std::as_const(*l.weight)), devicePointer(l.reference.intensity),
+                          devicePointer(l.reference.depth), devicePointer(l.reference.gradient),
+                          devicePointer(l.current.intensity), devicePointer(l.current.depth),
+                          devicePointer(l.current.gradient)})
+      key.push_back(uint64_t(reinterpret_cast<uintptr_t>(p)));
+    key.insert(key.end(), {uint64_t(l.iterations), uint64_t(l.residual->size().x), uint64_t(l.residual->size().y),
+                           bits(l.camera.fx), bits(l.camera.fy), bits(l.camera.cx), bits(l.camera.cy)});
+  }
+  for (CapturedFrame& f : frames_)
+    if (f.key == key) return f;
+
+  CapturedFrame& f = frames_.emplace_back();
+  f.key = std::move(key);
+  const rt::Stream s = context_->stream();
+  auto mark = [&] {
+    f.marks.push_back(rt::createEvent(true, "device tracking timing"));
+    rt::recordInGraph(f.marks.back(), s, "device tracking timing");
+  };
+  rt::beginCapture(s, "capturing the device tracking graph");
+  try {
+    mark();
+    enqueue(levels, [&](int kernel, auto&& step) {
+      step();
+      f.intervalKernel.push_back(kernel);
+      mark();
+    });
+  } catch (...) {
+    rt::abandonCapture(s);
+    throw;
+  }
+  f.graph = rt::endCapture(s, "capturing the device tracking graph");
+  f.exec = rt::instantiate(f.graph, "instantiating the device tracking graph");
+  return f;
+}
+
 dnaslam::TrackOutcome DnaDeviceTracker::track(const std::vector<TrackLevel>& levels,
                                               const std::array<double, 16>& pose, KernelTimer& timer) {
   context_->makeCurrent();
@@ -104,32 +154,20 @@ dnaslam::TrackOutcome DnaDeviceTracker::track(const std::vector<TrackLevel>& lev
   in.scaleTolerance = rules_.scaleTolerance;
   in.lastLevel = -1;
 
-  const bool sync = timer.mode() == TimingMode::sync;
-  intervalKernel_.clear();
-  const rt::Stream s = context_->stream();
-  auto mark = [&] {
-    const size_t i = intervalKernel_.size();
-    if (i == marks_.size()) marks_.push_back(rt::createEvent(true, "device tracking timing"));
-    rt::record(marks_[i], s, "device tracking timing");
-  };
-  if (sync) {
+  if (timer.mode() == TimingMode::sync) {  // a graph cannot synchronise between its steps
     enqueue(levels, [&](int kernel, auto&& step) {
       timer.begin(kernel);
       step();
       timer.end(kernel);
     });
+    context_->synchronize(kWhat);
   } else {
-    mark();
-    enqueue(levels, [&](int kernel, auto&& step) {
-      step();
-      intervalKernel_.push_back(kernel);
-      mark();
-    });
+    const CapturedFrame& f = captured(levels);
+    rt::launch(f.exec, context_->stream(), "device tracking graph");
+    context_->synchronize(kWhat);
+    for (size_t i = 0; i < f.intervalKernel.size(); ++i)
+      timer.add(f.intervalKernel[i], double(rt::elapsedMs(f.marks[i], f.marks[i + 1], "device tracking timing")), 1);
   }
-  context_->synchronize(kWhat);
-  if (!sync)
-    for (size_t i = 0; i < intervalKernel_.size(); ++i)
-      timer.add(intervalKernel_[i], double(rt::elapsedMs(marks_[i], marks_[i + 1], "device tracking timing")), 1);
 
   const DnaTrackState& out = *output_.as<DnaTrackState>();
   dnaslam::TrackOutcome result;

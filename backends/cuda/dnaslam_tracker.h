@@ -9,6 +9,11 @@
 // a level converges or a scale estimate stops, so it queues every level's iteration limit and every
 // iteration's scale limit; the launches after a stop read the state's flags and return at once.
 //
+// In events mode the frame's queue is captured once into a CUDA graph per set of level images (the
+// reference and current frames take turns, so two with frame-to-frame tracking) and replayed every
+// frame: a replay's launches cost the GPU a fraction of a stream launch's and the host one call,
+// where the frame queues some 430 launches.
+//
 // Timing (events mode): events between the steps, their intervals added to the timer afterwards
 // (no synchronisation but the frame's one): residuals, scale (a reduction with its update), weights,
 // normalEquations, solve (the update after the normal equations; also the state's copies to and
@@ -19,6 +24,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -49,6 +55,17 @@ class DnaDeviceTracker final : public dnaslam::Tracker {
   template <class Timed>
   void enqueue(const std::vector<dnaslam::TrackLevel>& levels, Timed&& timed);
 
+  // A frame's queue captured as a graph, with an event after every step: interval i (marks[i] to
+  // marks[i + 1]) times intervalKernel[i].
+  struct CapturedFrame {
+    std::vector<uint64_t> key;  // what the capture baked in: the levels' images and parameters
+    rt::Graph graph = nullptr;
+    rt::GraphExec exec = nullptr;
+    std::vector<rt::Event> marks;
+    std::vector<int> intervalKernel;
+  };
+  CapturedFrame& captured(const std::vector<dnaslam::TrackLevel>& levels);
+
   std::shared_ptr<const Context> context_;
   const DnaKernelTable& table_;
   DnaReduceScratch scratch_;
@@ -56,9 +73,7 @@ class DnaDeviceTracker final : public dnaslam::Tracker {
   dnaslam::TrackRules rules_;
   DeviceMemory state_;
   PinnedMemory input_, output_;  // the state as sent at the start of a frame and as read at its end
-  // Events between the steps: interval i (marks_[i] to marks_[i + 1]) times intervalKernel_[i].
-  std::vector<rt::Event> marks_;
-  std::vector<int> intervalKernel_;
+  std::vector<CapturedFrame> frames_;
   int choleskySolves_ = 0, pseudoInverseSolves_ = 0;
 };
 
