@@ -13,8 +13,13 @@ class HostBuffer final : public Buffer {
  public:
   explicit HostBuffer(size_t bytes);
   ~HostBuffer() override;
-  void write(const void* src) override { std::memcpy(data_, src, bytes()); }
-  void read(void* dst) const override { std::memcpy(dst, data_, bytes()); }
+  // An empty buffer has no memory (data_ null), which memcpy may not be given even for 0 bytes.
+  void write(const void* src) override {
+    if (bytes() > 0) std::memcpy(data_, src, bytes());
+  }
+  void read(void* dst) const override {
+    if (bytes() > 0) std::memcpy(dst, data_, bytes());
+  }
   void* data() { return data_; }
 
  private:
