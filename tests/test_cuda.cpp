@@ -35,6 +35,7 @@
 #include "kfusion_reference_solve.h"
 #include "kfusion_sequence.h"
 #include "metrics.h"
+#include "device_skips.h"
 #include "registry.h"
 #include "testing/device_buffers.h"
 #include "testing/kfusion_inputs.h"
@@ -49,12 +50,6 @@ using kfusiontest::SequenceResult;
 using kfusion::Kernels;
 using kfusion::Reduction;
 using kfusion::TrackData;
-
-#define SKIP_WITHOUT_CUDA_DEVICE()                                  \
-  do {                                                              \
-    const BackendStatus cudaStatus_ = cuda::status();               \
-    if (!cudaStatus_.available) GTEST_SKIP() << cudaStatus_.detail; \
-  } while (0)
 
 std::unique_ptr<Kernels> cudaKernels(bool fused = false, cuda::IcpMode icp = cuda::Options{}.icp) {
   return cuda::makeKFusionKernels({"", fused, icp});

@@ -16,15 +16,10 @@
 
 #include "cuda/kfusion.h"
 #include "cuda_reduce_probe.h"
+#include "device_skips.h"
 
 namespace slamperf::cuda {
 namespace {
-
-#define SKIP_WITHOUT_CUDA_DEVICE()                                  \
-  do {                                                              \
-    const BackendStatus cudaStatus_ = status();                     \
-    if (!cudaStatus_.available) GTEST_SKIP() << cudaStatus_.detail; \
-  } while (0)
 
 constexpr int kValueCounts[] = {1, 2, 27, 32};
 constexpr unsigned kBlockCounts[] = {1, 2, 7, 1024};

@@ -35,6 +35,7 @@
 #include "dnaslam_expect.h"
 #include "testing/dnaslam_inputs.h"
 #include "testing/fixtures.h"
+#include "device_skips.h"
 #include "registry.h"
 #include "testing/device_buffers.h"
 
@@ -47,12 +48,6 @@ using testkit::kBackendPoison;
 using testkit::kReferencePoison;
 using testkit::poisoned;
 using testkit::uploaded;
-
-#define SKIP_WITHOUT_CUDA_DEVICE()                                  \
-  do {                                                              \
-    const BackendStatus cudaStatus_ = cuda::status();               \
-    if (!cudaStatus_.available) GTEST_SKIP() << cudaStatus_.detail; \
-  } while (0)
 
 std::unique_ptr<Kernels> cudaKernels(DnaReduction reduction = cuda::DnaSlamOptions{}.reduction, bool fused = false,
                                      cuda::DnaTracking tracking = cuda::DnaTracking::host) {

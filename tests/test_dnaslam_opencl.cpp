@@ -37,6 +37,7 @@
 #include "testing/fixtures.h"
 #include "opencl/dnaslam.h"
 #include "opencl/runtime.h"
+#include "device_skips.h"
 
 namespace slamperf::dnaslam {
 namespace {
@@ -55,30 +56,6 @@ constexpr double kSumToleranceFloat = 1e-5;
 constexpr double kPoseTranslation = 1e-5;
 constexpr double kPoseRotation = 1e-5;
 
-bool haveDevice() { return !opencl::enumerate().devices.empty(); }
-
-#define SKIP_WITHOUT_OPENCL_DEVICE()                                                        \
-  do {                                                                                      \
-    if (!haveDevice()) GTEST_SKIP() << "no OpenCL device: " << opencl::enumerate().problem; \
-  } while (0)
-
-// SLAMPERF_OPENCL_LAYOUT for the life of the object (the backend reads it when it is made).
-class ScopedLayout {
- public:
-  explicit ScopedLayout(const std::string& layout) {
-    if (const char* old = std::getenv("SLAMPERF_OPENCL_LAYOUT")) previous_ = old;
-    setenv("SLAMPERF_OPENCL_LAYOUT", layout.c_str(), 1);
-  }
-  ~ScopedLayout() {
-    if (previous_.empty())
-      unsetenv("SLAMPERF_OPENCL_LAYOUT");
-    else
-      setenv("SLAMPERF_OPENCL_LAYOUT", previous_.c_str(), 1);
-  }
-
- private:
-  std::string previous_;
-};
 
 // Odd sizes, so that no work-group shape divides them.
 constexpr uint2 kSize{83, 61};
@@ -86,8 +63,8 @@ constexpr uint2 kSize{83, 61};
 class DnaSlamOpenCL : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    if (!haveDevice()) GTEST_SKIP() << "no OpenCL device: " << opencl::enumerate().problem;
-    ScopedLayout layout(GetParam());
+    if (!testkit::haveOpenclDevice()) GTEST_SKIP() << "no OpenCL device: " << opencl::enumerate().problem;
+    testkit::ScopedEnv layout("SLAMPERF_OPENCL_LAYOUT", GetParam());  // read when the backend is made
     opencl_ = opencl::makeDnaSlamKernels("");
     cpp_ = makeCppKernels();
     const opencl::DeviceEntry& device = opencl::selectDevice("");

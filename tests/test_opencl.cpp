@@ -30,6 +30,7 @@
 #include "opencl/dnaslam.h"
 #include "opencl/kfusion.h"
 #include "opencl/runtime.h"
+#include "device_skips.h"
 #include "registry.h"
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -44,32 +45,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-bool haveDevice() { return !opencl::enumerate().devices.empty(); }
-
-#define SKIP_WITHOUT_OPENCL_DEVICE()                                                        \
-  do {                                                                                      \
-    if (!haveDevice()) GTEST_SKIP() << "no OpenCL device: " << opencl::enumerate().problem; \
-  } while (0)
-
-// Sets an environment variable for the life of the object, then restores it.
-class ScopedEnv {
- public:
-  ScopedEnv(const char* name, const std::string& value) : name_(name) {
-    if (const char* old = std::getenv(name)) previous_ = old;
-    setenv(name, value.c_str(), 1);
-  }
-  ~ScopedEnv() {
-    if (previous_.empty()) {
-      unsetenv(name_);
-    } else {
-      setenv(name_, previous_.c_str(), 1);
-    }
-  }
-
- private:
-  const char* name_;
-  std::string previous_;
-};
 
 // The programs' sources by their embedded names, and where each lives in the source tree: a .cl
 // file in backends/opencl/cl, shared math below kernels/.
@@ -125,8 +100,8 @@ TEST(OpenCLDevices, DescribesEveryDevice) {
 TEST(OpenCLDevices, StatusNamesTheDefaultDevice) {
   const BackendStatus s = opencl::status();
   EXPECT_EQ(s.name, "opencl");
-  EXPECT_EQ(s.available, haveDevice());
-  if (haveDevice()) {
+  EXPECT_EQ(s.available, testkit::haveOpenclDevice());
+  if (testkit::haveOpenclDevice()) {
     EXPECT_NE(s.detail.find(opencl::selectDevice("").name), std::string::npos) << s.detail;
     EXPECT_EQ(s.gpu, opencl::selectDevice("").isGpu());
   }
@@ -285,7 +260,7 @@ TEST(OpenCLSources, FolderReplacesTheEmbeddedSources) {
   const std::string folder = sourceCopy("marked", [](std::string& text) {
     replaceOnce(text, "storeColour(out, i, 128, 128, 128)", "storeColour(out, i, 77, 77, 77)");
   });
-  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder);
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder);
   const auto kernels = opencl::makeKFusionKernels("");
   std::vector<kfusion::TrackData> rows(4);
   rows[0].result = kfusion::kTrackInlier;
@@ -336,7 +311,7 @@ TEST(OpenCLSources, FoldersAreSearchedInOrder) {
   fs::create_directories(folder);
   std::ofstream(folder / "dnaslam.cl", std::ios::binary) << "// edited\n";
   const std::string folders = folder.string() + ":" + kTreeKernels;
-  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folders);
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folders);
   std::string origin;
   const std::vector<opencl::SourceFile> files = opencl::programSources(kDnaSlamSources, origin);
   EXPECT_EQ(origin, folders);
@@ -359,7 +334,7 @@ TEST(OpenCLSources, MissingFileInTheFolderIsAnError) {
   SKIP_WITHOUT_OPENCL_DEVICE();
   const fs::path empty = fs::temp_directory_path() / fmt::format("slamperf-opencl-empty-{}", getpid());
   fs::create_directories(empty);
-  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", empty.string());
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", empty.string());
   try {
     opencl::makeKFusionKernels("");
     ADD_FAILURE() << "no error";
@@ -376,7 +351,7 @@ TEST(OpenCLSources, CompileErrorReportsTheBuildLog) {
     replaceOnce(text, "  const float rangeScale",
                 "  undeclared_identifier_in_bilateral = 1;\n  const float rangeScale");
   });
-  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder);
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder);
   try {
     opencl::makeKFusionKernels("");
     ADD_FAILURE() << "the broken source built";
@@ -401,7 +376,7 @@ TEST(OpenCLSources, DnaSlamCompileErrorReportsTheBuildLog) {
   replaceOnce(text, "  intensity[i] = dna_intensity(rgb, i);",
               "  undeclared_identifier_in_preprocess = 1;\n  intensity[i] = dna_intensity(rgb, i);");
   std::ofstream(folder / "dnaslam.cl", std::ios::binary) << text;
-  ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder.string() + ":" + kTreeKernels);
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder.string() + ":" + kTreeKernels);
   try {
     opencl::makeDnaSlamKernels("");
     ADD_FAILURE() << "the broken source built";
@@ -540,7 +515,7 @@ TEST(OpenCLLayouts, CpuAndGpuLayoutsMatchCpp) {
                          "renderTrack", "renderVolume"};
   for (const char* layout : {"cpu", "gpu"}) {
     SCOPED_TRACE(std::string("layout ") + layout);
-    ScopedEnv use("SLAMPERF_OPENCL_LAYOUT", layout);
+    testkit::ScopedEnv use("SLAMPERF_OPENCL_LAYOUT", layout);
     const ChainOutputs actual = runChain(*opencl::makeKFusionKernels(""), frame, camera);
     ASSERT_EQ(actual.images.size(), expected.images.size());
     for (size_t i = 0; i < expected.images.size(); ++i)
@@ -560,7 +535,7 @@ TEST(OpenCLLayouts, CpuAndGpuLayoutsMatchCpp) {
 
 TEST(OpenCLLayouts, UnknownLayoutIsAnError) {
   SKIP_WITHOUT_OPENCL_DEVICE();
-  ScopedEnv use("SLAMPERF_OPENCL_LAYOUT", "fast");
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_LAYOUT", "fast");
   EXPECT_THROW(opencl::makeKFusionKernels(""), Error);
 }
 
