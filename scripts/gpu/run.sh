@@ -300,20 +300,21 @@ stage_bench() {
 # into runs-dnaslam/<name>.
 stage_dnaslam() {
   [ -f "$tum_rgbd/rgb.txt" ] || { echo "no $tum_rgbd/rgb.txt (scripts/gpu/run.sh --pack-data): skipped"; return 0; }
-  local name out backend param
+  local name out backend
+  local -a params
   for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} tracking-host tracking-device \
     opencl openmp cpp; do
     backend=cuda
-    param="cuda.reduction=$name --param cuda.tracking=host"
+    params=(--param "cuda.reduction=$name" --param cuda.tracking=host)
     case $name in
-      opencl | openmp | cpp) backend=$name param= ;;
-      tracking-*) param="cuda.tracking=${name#tracking-}" ;;
+      opencl | openmp | cpp) backend=$name params=() ;;
+      tracking-*) params=(--param "cuda.tracking=${name#tracking-}") ;;
     esac
     out=$results/runs-dnaslam/$name
     rm -rf "$out"
     step "dnaslam-$name" 300 "$results/dnaslam-$name.log" "$bin" run dnaslam --backend "$backend" \
       --dataset "tum:$tum_rgbd" ${SLAMPERF_GPU_DNASLAM_FRAMES:+--frames $SLAMPERF_GPU_DNASLAM_FRAMES} \
-      --out "$out" ${param:+--param $param}
+      --out "$out" "${params[@]}"
   done
 }
 
