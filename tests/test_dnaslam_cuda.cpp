@@ -379,6 +379,8 @@ TEST_F(DnaSlamCuda, SyntheticRoomTracksAsCppDoes) {
 struct Statuses {
   std::vector<Eigen::Isometry3d> poses;
   std::vector<FrameStatus> status;
+  std::vector<std::vector<int>> calls;  // each frame's, by kernel
+  std::vector<std::vector<double>> ms;
 };
 
 Statuses trackWith(Kernels& kernels, const std::string& spec, const ParamSet& params) {
@@ -392,6 +394,8 @@ Statuses trackWith(Kernels& kernels, const std::string& spec, const ParamSet& pa
   while (data->next(frame)) {
     t.status.push_back(pipeline.processFrame(frame.depthMm.data(), frame.rgb.data()));
     timer->collect(ms, calls);
+    t.calls.push_back(calls);
+    t.ms.push_back(ms);
     t.poses.push_back(pipeline.pose());
   }
   return t;
@@ -403,18 +407,27 @@ Statuses trackWith(Kernels& kernels, const std::string& spec, const ParamSet& pa
 // rounding of `convergence`; shuffle's atomics add the blocks in any order, so the sums differ in
 // their last bits, and a level may stop one iteration earlier or later in either, which moves its
 // pose by about the convergence threshold (1e-5): as against cpp, 1e-4 m and 1e-4 rad over 5 frames,
-// and the iteration counts within 1 a frame. Both weightings: none (the sample covariance every
-// iteration) and dna (the re-weighted scale estimate).
+// and the iteration counts within 1 a frame. The persistent tracker adds its blocks' sums in an
+// order of its own (one block per multiprocessor), so it is held to shuffle's bounds against grid's
+// host loop. Both weightings: none (the sample covariance every iteration) and dna (the re-weighted
+// scale estimate).
 TEST_F(DnaSlamCuda, DeviceTrackerTracksAsTheHostLoop) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const char* room = "synthetic:room,noise=kinect,frames=5";
-  for (const DnaReduction method : {DnaReduction::grid, DnaReduction::shuffle})
+  struct Mode {
+    DnaReduction method;
+    cuda::DnaTracking tracking;
+  };
+  for (const Mode mode : {Mode{DnaReduction::grid, cuda::DnaTracking::device},
+                          Mode{DnaReduction::shuffle, cuda::DnaTracking::device},
+                          Mode{DnaReduction::grid, cuda::DnaTracking::persistent}})
     for (const char* weighting : {"dna", "none"}) {
-      SCOPED_TRACE(fmt::format("{}, weighting={}", nameOf(method), weighting));
+      SCOPED_TRACE(fmt::format("{}, cuda.tracking={}, weighting={}", nameOf(mode.method),
+                               cuda::kDnaTrackingNames[int(mode.tracking)], weighting));
       ParamSet params(paramSpecs());
       params.set("weighting", weighting, "test");
-      const auto host = cudaKernels(method, false, cuda::DnaTracking::host);
-      const auto device = cudaKernels(method, false, cuda::DnaTracking::device);
+      const auto host = cudaKernels(mode.method, false, cuda::DnaTracking::host);
+      const auto device = cudaKernels(mode.method, false, mode.tracking);
       const Statuses reference = trackWith(*host, room, params);
       const Statuses t = trackWith(*device, room, params);
       ASSERT_EQ(t.poses.size(), reference.poses.size());
@@ -427,6 +440,14 @@ TEST_F(DnaSlamCuda, DeviceTrackerTracksAsTheHostLoop) {
         EXPECT_NEAR(t.status[f].validFraction, reference.status[f].validFraction, 1e-3);
         EXPECT_LT((t.poses[f].translation() - reference.poses[f].translation()).norm(), 1e-4);
         EXPECT_LT(Eigen::AngleAxisd(t.poses[f].rotation().transpose() * reference.poses[f].rotation()).angle(), 1e-4);
+        // The persistent launch's phases: a call for each iteration that ran, and time in each.
+        if (mode.tracking == cuda::DnaTracking::persistent && f > 0) {
+          for (const Kernel k : {kResiduals, kWeights, kNormalEquations}) {
+            EXPECT_EQ(t.calls[f][k], t.status[f].iterations) << kKernels[k].name;
+            EXPECT_GT(t.ms[f][k], 0.0) << kKernels[k].name;
+          }
+          EXPECT_GE(t.calls[f][kScale], t.status[f].iterations);
+        }
       }
     }
 }
@@ -436,6 +457,8 @@ TEST_F(DnaSlamCuda, DeviceTrackingTakesShuffleOrGrid) {
   const TrackRules rules = trackRules(fromParams(ParamSet(paramSpecs())));
   EXPECT_EQ(cudaKernels(DnaReduction::shuffle)->makeTracker(rules), nullptr);  // cuda.tracking=host
   EXPECT_NE(cudaKernels(DnaReduction::grid, false, cuda::DnaTracking::device)->makeTracker(rules), nullptr);
+  // The persistent tracker sums by its own barriers, whatever the method.
+  EXPECT_NE(cudaKernels(DnaReduction::cub, false, cuda::DnaTracking::persistent)->makeTracker(rules), nullptr);
   try {
     cudaKernels(DnaReduction::cub, false, cuda::DnaTracking::device)->makeTracker(rules);
     ADD_FAILURE() << "no error";

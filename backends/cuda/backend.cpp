@@ -40,9 +40,11 @@ void registerCudaBackend(BackendRegistry& registry) {
         "a pixel x value expansion), cub (BlockReduce, then DeviceReduce)",
         {"atomic", "shuffle", "grid", "thrust", "thrust_by_key", "cub"}},
        {"cuda.tracking", ParamType::choice, "device", 0, 0,
-        "CUDA: where Gauss-Newton runs: host (every reduction's sums to the host, scale and solve there) or device "
-        "(the frame's whole loop queued on the GPU, one round trip a frame; takes cuda.reduction shuffle or grid)",
-        {"host", "device"}}},
+        "CUDA: where Gauss-Newton runs: host (every reduction's sums to the host, scale and solve there), device "
+        "(the frame's whole loop queued on the GPU as a graph, one round trip a frame; takes cuda.reduction shuffle "
+        "or grid) or persistent (the whole loop in one cooperative launch, a grid barrier a reduction, its own "
+        "deterministic sums whatever cuda.reduction says)",
+        {"host", "device", "persistent"}}},
       {}};
 #ifdef SLAMPERF_HAVE_CUDA
   backend.status = [] {

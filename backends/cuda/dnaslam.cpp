@@ -64,6 +64,8 @@ class CudaDnaSlamKernels final : public dnaslam::Kernels {
   // The device tracker for cuda.tracking=device, on this backend's stream and reduction scratch.
   std::unique_ptr<dnaslam::Tracker> makeTracker(const dnaslam::TrackRules& rules) override {
     if (tracking_ == DnaTracking::host) return nullptr;
+    if (tracking_ == DnaTracking::persistent)
+      return std::make_unique<DnaDeviceTracker>(context_, table_, scratch_, DnaReduction::grid, rules, true);
     if (reduction_ != DnaReduction::shuffle && reduction_ != DnaReduction::grid)
       throw Error(fmt::format("parameter 'cuda.tracking' = device (the default): takes cuda.reduction shuffle or "
                               "grid, not '{}' (set cuda.tracking=host for it)",
@@ -194,8 +196,11 @@ std::unique_ptr<dnaslam::Kernels> makeDnaSlamKernels(const ParamSet& params) {
     for (size_t i = 0; i < std::size(kDnaReductionNames); ++i)
       if (chosen == kDnaReductionNames[i]) options.reduction = DnaReduction(i);
   }
-  if (params.has("cuda.tracking"))
-    options.tracking = params.choice("cuda.tracking") == "device" ? DnaTracking::device : DnaTracking::host;
+  if (params.has("cuda.tracking")) {
+    const std::string& chosen = params.choice("cuda.tracking");
+    for (size_t i = 0; i < std::size(kDnaTrackingNames); ++i)
+      if (chosen == kDnaTrackingNames[i]) options.tracking = DnaTracking(i);
+  }
   return makeDnaSlamKernels(options);
 }
 

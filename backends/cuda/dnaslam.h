@@ -38,8 +38,9 @@ constexpr bool isDeterministic(DnaReduction r) {
 enum class DnaTracking {
   host,    // the pipeline's loop: each reduction's totals to the host, the scale estimate and solve there
   device,  // the device tracker (cuda/dnaslam_tracker.h): the whole loop queued, one round trip a frame
+  persistent,  // the same loop in one cooperative launch a frame, grid barriers at the reductions
 };
-inline constexpr const char* kDnaTrackingNames[] = {"host", "device"};
+inline constexpr const char* kDnaTrackingNames[] = {"host", "device", "persistent"};
 
 struct DnaSlamOptions {
   std::string device;             // as the `device` parameter: empty, an index, or part of a name

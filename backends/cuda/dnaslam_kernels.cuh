@@ -3,6 +3,7 @@
 // (scale, normalEquations) come in the methods of DnaReduction (cuda/dnaslam.h says what each is).
 // Included by dnaslam_kernels_exact.cu and dnaslam_kernels_fused.cu, which set
 // SLAMPERF_CUDA_VARIANT (the namespace) and SLAMPERF_CUDA_VARIANT_NAME.
+#include <cooperative_groups.h>
 #include <cub/block/block_reduce.cuh>
 #include <cub/device/device_reduce.cuh>
 #include <cuda_runtime.h>
@@ -432,6 +433,149 @@ __global__ void trackUpdateKernel(DnaTrackState* state, DnaTrackStep step, int l
   }
 }
 
+// ---- the persistent tracker: a frame's whole loop in one cooperative launch ---------------------------
+// The loop of TrackRules, as the update kernel runs it, with grid barriers where the launches of the
+// device tracker end: one after each reduction's block sums. Every block then adds all the partials
+// in the same order and runs the step after the reduction (startScale, scaleStep, solveAndUpdate)
+// on its own copy of the state, so every block holds the same bits and takes the same path through
+// the loop, as the persistent KinectFusion ICP does (kernels.cuh). The per-pixel loops (residuals,
+// weights, the reductions' terms) give each thread the same grid-stride pixels, so a thread reads
+// only the residuals and weights it wrote itself and they need no barrier. The partials alternate
+// between two halves: a block writes a reduction's only after the previous one's barrier, by which
+// every block has finished reading the reduction's before that (the same half).
+//
+// Timing: block 0's thread 0 reads the global timer at the end of each phase (after the barrier,
+// where the phase has one) and adds the time since the previous mark to the phase's kernel, so
+// the phases' times add up to the launch's, less its start.
+
+namespace cg = cooperative_groups;
+
+__device__ __forceinline__ unsigned long long globalTimerNs() {
+  unsigned long long t;
+  asm volatile("mov.u64 %0, %%globaltimer;" : "=l"(t));
+  return t;
+}
+
+// The partials of `blocks` blocks (N values each, block b's value v at partials[b * N + v]) added
+// in an order that depends only on `blocks`: thread g * N + v (g < G) adds value v of blocks g,
+// g + G, ..., then threads v < N add the G sums in g order. Every thread of the block must call it;
+// the result is in `totals` for every thread after it returns.
+template <int N>
+__device__ __forceinline__ void combineTrackPartials(const double* partials, unsigned blocks,
+                                                     double (&groups)[kDnaReduceThreads], double (&totals)[N]) {
+  constexpr int G = kDnaReduceThreads / N < 32 ? kDnaReduceThreads / N : 32;
+  const unsigned t = threadIdx.x;
+  if (t < unsigned(G * N)) {
+    const unsigned v = t % N, g = t / N;
+    double sum = 0;
+    for (unsigned b = g; b < blocks; b += G) sum += __ldcg(&partials[b * N + v]);
+    groups[t] = sum;
+  }
+  __syncthreads();
+  if (t < unsigned(N)) {
+    double total = 0;
+    for (int g = 0; g < G; ++g) total += groups[g * N + t];
+    totals[t] = total;
+  }
+  __syncthreads();
+}
+
+// The grid's sums of terms over `pixels`, into `totals` (shared, for every thread of every block).
+template <class Terms>
+__device__ __forceinline__ void trackFrameSum(const cg::grid_group& grid, const Terms& terms, unsigned pixels,
+                                              double* partials, double (&warpTotals)[kReduceWarps][Terms::N],
+                                              double (&groups)[kDnaReduceThreads], double (&totals)[Terms::N]) {
+  constexpr int N = Terms::N;
+  double sums[N];
+  accumulate(terms, pixels, sums);
+  const double blockTotal = blockReduce(sums, warpTotals);
+  if (threadIdx.x < unsigned(N)) partials[blockIdx.x * N + threadIdx.x] = blockTotal;  // warp 0's lanes
+  grid.sync();
+  combineTrackPartials(partials, gridDim.x, groups, totals);
+}
+
+__global__ void __launch_bounds__(kDnaReduceThreads) trackFrameKernel(DnaTrackFrameArgs a, DnaTrackState* state) {
+  // This block's copy, as raw storage: DnaTrackState's members have default initialisers, which
+  // shared memory does not run (the copy from the state below sets every byte).
+  __shared__ alignas(DnaTrackState) unsigned char stateBytes[sizeof(DnaTrackState)];
+  DnaTrackState& s = *reinterpret_cast<DnaTrackState*>(stateBytes);
+  __shared__ double scaleWarps[kReduceWarps][4], normalWarps[kReduceWarps][DNA_NORMAL_TERMS];
+  __shared__ double groups[kDnaReduceThreads];
+  __shared__ double scaleTotals[4], normalTotals[DNA_NORMAL_TERMS];
+  const cg::grid_group grid = cg::this_grid();
+  const bool lead = threadIdx.x == 0, clock = lead && blockIdx.x == 0;
+  if (lead) s = *state;
+  __syncthreads();
+  unsigned long long last = clock ? globalTimerNs() : 0;
+  auto mark = [&](int kernel) {
+    if (!clock) return;
+    const unsigned long long now = globalTimerNs();
+    s.phaseNs[kernel] += now - last;
+    ++s.phaseCalls[kernel];
+    last = now;
+  };
+  unsigned half = 0;
+  auto nextPartials = [&] {
+    double* p = a.partials + size_t(half) * a.blocks * DNA_NORMAL_TERMS;
+    half ^= 1;
+    return p;
+  };
+  const unsigned first = blockIdx.x * blockDim.x + threadIdx.x, stride = gridDim.x * blockDim.x;
+  for (int l = a.levels - 1; l >= 0; --l) {
+    const DnaTrackFrameLevel& level = a.level[l];
+    const int w = int(level.residual.size.x), h = int(level.residual.size.y);
+    const unsigned pixels = unsigned(w) * unsigned(h);
+    const float4* residual = level.residual.data;
+    for (int i = 0; i < level.iterations; ++i) {
+      for (unsigned p = first; p < pixels; p += stride)
+        level.residual.data[p] = dna_residualPixel(
+            level.reference.intensity.data, level.reference.depth.data, level.reference.gradient.data,
+            level.current.intensity.data, level.current.depth.data, level.current.gradient.data, w, h,
+            int(p % unsigned(w)), int(p / unsigned(w)), level.camera, s.warp, a.uncertainty,
+            level.jacobian.data + p, int(pixels));
+      mark(kResiduals);
+      if (i == 0 || !a.reweighted) {
+        trackFrameSum(grid, ScaleTerms{residual, s.sample}, pixels, nextPartials(), scaleWarps, groups, scaleTotals);
+        if (lead) startScale(s.scale, scaleTotals, s.nu);
+        __syncthreads();
+        mark(kScale);
+      }
+      if (a.reweighted)
+        for (int k = 0; k < a.scaleIterations && !s.scale.done; ++k) {
+          trackFrameSum(grid, ScaleTerms{residual, s.scale.next}, pixels, nextPartials(), scaleWarps, groups,
+                        scaleTotals);
+          if (lead) scaleStep(s.scale, scaleTotals, s.nu, s.scaleTolerance);
+          __syncthreads();
+          mark(kScale);
+        }
+      for (unsigned p = first; p < pixels; p += stride)
+        level.weight.data[p] = dna_weightPixel(residual[p], s.scale.result);
+      mark(kWeights);
+      trackFrameSum(grid, NormalTerms{residual, level.jacobian.data, level.weight.data, pixels, s.scale.result},
+                    pixels, nextPartials(), normalWarps, groups, normalTotals);
+      mark(kNormalEquations);
+      if (lead) {
+        for (int k = 0; k < DNA_NORMAL_TERMS; ++k) s.last[k] = normalTotals[k];
+        bool cholesky = false;
+        const double norm = solveAndUpdate(s.last, s.pose, cholesky);
+        ++s.solvePath[cholesky ? 0 : 1];
+        s.warp = warpOf(s.pose);
+        ++s.iterations;
+        s.lastLevel = l;
+        s.levelDone = norm < s.convergence ? 1 : 0;
+        s.scale.done = 0;
+      }
+      __syncthreads();
+      mark(kSolve);
+      if (s.levelDone) break;
+    }
+    __syncthreads();  // every thread has read levelDone
+    if (lead) s.levelDone = s.scale.done = 0;
+    __syncthreads();
+  }
+  if (clock) *state = s;
+}
+
 // ---- launch functions ---------------------------------------------------------------------------------
 
 DnaLaunchResult probe() {
@@ -531,6 +675,29 @@ DnaLaunchResult launchTrackUpdate(rt::Stream s, DnaTrackState* state, DnaTrackSt
   return launched();
 }
 
+DnaLaunchResult trackFrameBlocks(unsigned largestPixels, unsigned& blocks) {
+  int device = 0, multiprocessors = 0, cooperative = 0, perMultiprocessor = 0;
+  if (const cudaError_t e = cudaGetDevice(&device)) return int(e);
+  if (const cudaError_t e = cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device))
+    return int(e);
+  if (const cudaError_t e = cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, device))
+    return int(e);
+  if (const cudaError_t e =
+          cudaOccupancyMaxActiveBlocksPerMultiprocessor(&perMultiprocessor, trackFrameKernel, kDnaReduceThreads, 0))
+    return int(e);
+  if (!cooperative || perMultiprocessor < 1) return int(cudaErrorCooperativeLaunchTooLarge);
+  const unsigned needed = (largestPixels + kDnaReduceThreads - 1) / kDnaReduceThreads;
+  blocks = needed < unsigned(multiprocessors) ? (needed < 1 ? 1 : needed) : unsigned(multiprocessors);
+  return 0;
+}
+
+DnaLaunchResult launchTrackFrame(rt::Stream s, const DnaTrackFrameArgs& args, DnaTrackState* state) {
+  DnaTrackFrameArgs a = args;
+  void* parameters[] = {&a, &state};
+  return int(cudaLaunchCooperativeKernel(reinterpret_cast<const void*>(trackFrameKernel), dim3(a.blocks),
+                                         dim3(kDnaReduceThreads), parameters, 0, stream(s)));
+}
+
 }  // namespace
 
 const DnaKernelTable& dnaslamTable() {
@@ -538,7 +705,7 @@ const DnaKernelTable& dnaslamTable() {
       SLAMPERF_CUDA_VARIANT_NAME, probe,          cubTempBytes, launchPreprocess, launchPyramid, launchGradients,
       launchResiduals,            launchWeights, launchScale,  launchNormalEquations,
       launchTrackResiduals,       launchTrackWeights, launchTrackScale, launchTrackNormalEquations,
-      launchTrackUpdate,
+      launchTrackUpdate,          trackFrameBlocks,   launchTrackFrame,
   };
   return t;
 }

@@ -44,6 +44,9 @@ struct DnaLevelViews {
   ImageView<const float> gradient;  // DNA_GRADIENT_PLANES planes of intensity's size
 };
 
+// The kernels the persistent tracker times (dnaslam::kKernelCount; dnaslam_tracker.cpp checks it).
+constexpr int kDnaTrackedKernels = 8;
+
 // The device tracker's state (cuda/dnaslam_tracker.h), in device memory for a frame: the host fills
 // it once at the start and reads it once at the end. The reductions write their totals here, the
 // update kernel (DnaTrackStep) consumes them (and zeroes them for the next reduction) and sets the
@@ -61,6 +64,29 @@ struct DnaTrackState {
   int iterations;                         // solved, over all levels
   int lastLevel;                          // of the last iteration solved (-1: none)
   int solvePath[2];                       // iterations solved by Cholesky, by the pseudo-inverse
+  // The persistent tracker's phases (DnaTrackFrameArgs): nanoseconds and calls per kernel index.
+  unsigned long long phaseNs[kDnaTrackedKernels];
+  int phaseCalls[kDnaTrackedKernels];
+};
+
+// The persistent tracker (cuda.tracking=persistent): a frame's whole loop in one cooperative launch,
+// its levels passed by value (at most kDnaMaxTrackLevels, as pyramid.levels allows).
+constexpr int kDnaMaxTrackLevels = 8;
+struct DnaTrackFrameLevel {
+  ImageView<float4> residual;
+  ImageView<float> jacobian, weight;
+  DnaLevelViews reference, current;
+  dnaslam::DnaCamera camera;
+  int iterations;
+};
+struct DnaTrackFrameArgs {
+  DnaTrackFrameLevel level[kDnaMaxTrackLevels];
+  int levels;
+  dnaslam::DnaUncertainty uncertainty;
+  int scaleIterations;  // TrackRules'
+  int reweighted;       // TrackRules::reweighted(): else the sample covariance every iteration
+  unsigned blocks;      // the cooperative grid (trackFrameBlocks)
+  double* partials;     // 2 * blocks * DNA_NORMAL_TERMS: the blocks' sums, in two halves taken in turn
 };
 
 // What the update kernel does (one thread, between two launches).
@@ -128,6 +154,12 @@ struct DnaKernelTable {
   // One thread: `step` at pyramid level `level`; endsLevel (the level's last iteration, with
   // kTrackSolve) clears the flags for the next level.
   DnaLaunchResult (*trackUpdate)(rt::Stream, DnaTrackState* state, DnaTrackStep step, int level, int endsLevel);
+  // The persistent tracker's grid for levels of at most `largestPixels` pixels: a block per
+  // multiprocessor, or fewer for a small image; cudaErrorCooperativeLaunchTooLarge when the device
+  // cannot launch it cooperatively.
+  DnaLaunchResult (*trackFrameBlocks)(unsigned largestPixels, unsigned& blocks);
+  // The frame's whole loop (TrackRules), from the state, in one cooperative launch of args.blocks.
+  DnaLaunchResult (*trackFrame)(rt::Stream, const DnaTrackFrameArgs& args, DnaTrackState* state);
 };
 
 const DnaKernelTable& exactDnaSlamKernels();

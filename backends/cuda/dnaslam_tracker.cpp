@@ -25,7 +25,7 @@ constexpr const char* kWhat = "device tracking (cuda.tracking=device)";
 
 DnaDeviceTracker::DnaDeviceTracker(std::shared_ptr<const Context> context, const DnaKernelTable& table,
                                    const DnaReduceScratch& scratch, DnaReduction reduction,
-                                   const dnaslam::TrackRules& rules)
+                                   const dnaslam::TrackRules& rules, bool persistent)
     : context_(std::move(context)),
       table_(table),
       scratch_(scratch),
@@ -33,7 +33,13 @@ DnaDeviceTracker::DnaDeviceTracker(std::shared_ptr<const Context> context, const
       rules_(rules),
       state_(context_, sizeof(DnaTrackState), kWhat),
       input_(context_, sizeof(DnaTrackState), kWhat),
-      output_(context_, sizeof(DnaTrackState), kWhat) {}
+      output_(context_, sizeof(DnaTrackState), kWhat),
+      persistent_(persistent) {
+  static_assert(kDnaTrackedKernels == dnaslam::kKernelCount, "the persistent tracker times every kernel");
+  if (!persistent_) return;
+  framePartials_ = DeviceMemory(context_, 2 * sizeof(double) * kDnaMaxReduceBlocks * DNA_NORMAL_TERMS, kWhat);
+  for (rt::Event& e : copyMarks_) e = rt::createEvent(true, "persistent tracking timing");
+}
 
 DnaDeviceTracker::~DnaDeviceTracker() {
   if (!rt::tryUseDevice(context_->device())) return;
@@ -42,6 +48,8 @@ DnaDeviceTracker::~DnaDeviceTracker() {
     rt::destroyGraph(f.graph);
     for (rt::Event e : f.marks) rt::destroyEvent(e);
   }
+  for (rt::Event e : copyMarks_)
+    if (e) rt::destroyEvent(e);
 }
 
 // A frame's tracking, queued on the stream: state in, every level's iterations, state out.
@@ -137,6 +145,45 @@ DnaDeviceTracker::CapturedFrame& DnaDeviceTracker::captured(const std::vector<Tr
   return f;
 }
 
+void DnaDeviceTracker::trackPersistent(const std::vector<TrackLevel>& levels, KernelTimer& timer) {
+  using namespace dnaslam;  // NOLINT: the kernel indices
+  requireArgument(levels.size() <= size_t(kDnaMaxTrackLevels), "cuda", "persistent tracking",
+                  "{} pyramid levels (at most {})", levels.size(), kDnaMaxTrackLevels);
+  DnaTrackFrameArgs a{};
+  a.levels = int(levels.size());
+  unsigned largest = 0;
+  for (size_t l = 0; l < levels.size(); ++l) {
+    const TrackLevel& level = levels[l];
+    a.level[l] = {deviceView(*level.residual), deviceView(*level.jacobian), deviceView(*level.weight),
+                  levelViews(level.reference),  levelViews(level.current),  level.camera,
+                  level.iterations};
+    if (level.iterations > 0) largest = std::max(largest, unsigned(level.residual->count()));
+  }
+  a.uncertainty = rules_.uncertainty;
+  a.scaleIterations = rules_.scaleIterations;
+  a.reweighted = rules_.reweighted() ? 1 : 0;
+  rt::checkLaunch(table_.trackFrameBlocks(largest, a.blocks),
+                  "the frame's tracking (cuda.tracking=persistent: a cooperative launch; cuda.tracking=device needs "
+                  "none)");
+  a.partials = framePartials_.as<double>();
+  const rt::Stream s = context_->stream();
+  DnaTrackState* d = state_.as<DnaTrackState>();
+  rt::record(copyMarks_[0], s, kWhat);
+  rt::copyToDevice(d, input_.get(), sizeof(DnaTrackState), s, kWhat);
+  rt::record(copyMarks_[1], s, kWhat);
+  rt::checkLaunch(table_.trackFrame(s, a, d), "the frame's tracking (cuda.tracking=persistent)");
+  rt::record(copyMarks_[2], s, kWhat);
+  rt::copyToHost(output_.get(), d, sizeof(DnaTrackState), s, kWhat);
+  rt::record(copyMarks_[3], s, kWhat);
+  context_->synchronize(kWhat);
+  const DnaTrackState& out = *output_.as<DnaTrackState>();
+  for (int k = 0; k < kKernelCount; ++k)
+    if (out.phaseCalls[k] > 0) timer.add(k, double(out.phaseNs[k]) * 1e-6, out.phaseCalls[k]);
+  timer.add(kSolve,
+            double(rt::elapsedMs(copyMarks_[0], copyMarks_[1], kWhat) + rt::elapsedMs(copyMarks_[2], copyMarks_[3], kWhat)),
+            0);
+}
+
 dnaslam::TrackOutcome DnaDeviceTracker::track(const std::vector<TrackLevel>& levels,
                                               const std::array<double, 16>& pose, KernelTimer& timer) {
   context_->makeCurrent();
@@ -154,7 +201,9 @@ dnaslam::TrackOutcome DnaDeviceTracker::track(const std::vector<TrackLevel>& lev
   in.scaleTolerance = rules_.scaleTolerance;
   in.lastLevel = -1;
 
-  if (timer.mode() == TimingMode::sync) {  // a graph cannot synchronise between its steps
+  if (persistent_ && timer.mode() == TimingMode::events) {
+    trackPersistent(levels, timer);
+  } else if (timer.mode() == TimingMode::sync) {  // a graph cannot synchronise between its steps
     enqueue(levels, [&](int kernel, auto&& step) {
       timer.begin(kernel);
       step();

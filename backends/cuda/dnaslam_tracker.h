@@ -14,7 +14,15 @@
 // frame: a replay's launches cost the GPU a fraction of a stream launch's and the host one call,
 // where the frame queues some 430 launches.
 //
-// Timing (events mode): events between the steps, their intervals added to the timer afterwards
+// With `persistent` (cuda.tracking=persistent) the frame's loop is one cooperative launch instead
+// (dnaslam_kernels.cuh's trackFrameKernel): no launch per step and no launch that does nothing, a
+// grid barrier after each reduction's block sums. Its steps are phases of that launch, timed on
+// the device's global timer by block 0 (each phase from the end of the one before to its own end,
+// after its barrier), their calls the phases that ran; solve also counts the state's copies to and
+// from the device, timed by events. In sync mode it runs the queued steps instead (a launch cannot
+// synchronise the host between its phases).
+//
+// Timing (events mode, queued): events between the steps, their intervals added to the timer afterwards
 // (no synchronisation but the frame's one): residuals, scale (a reduction with its update), weights,
 // normalEquations, solve (the update after the normal equations; also the state's copies to and
 // from the device, once each a frame). Launches that returned at once count as calls too, so a
@@ -39,7 +47,8 @@ class DnaDeviceTracker final : public dnaslam::Tracker {
   // The kernels' context, table and reduction scratch (shared with their own reductions, on the
   // same stream); reduction shuffle or grid.
   DnaDeviceTracker(std::shared_ptr<const Context> context, const DnaKernelTable& table,
-                   const DnaReduceScratch& scratch, DnaReduction reduction, const dnaslam::TrackRules& rules);
+                   const DnaReduceScratch& scratch, DnaReduction reduction, const dnaslam::TrackRules& rules,
+                   bool persistent = false);
   ~DnaDeviceTracker() override;
   DnaDeviceTracker(const DnaDeviceTracker&) = delete;
   DnaDeviceTracker& operator=(const DnaDeviceTracker&) = delete;
@@ -65,6 +74,8 @@ class DnaDeviceTracker final : public dnaslam::Tracker {
     std::vector<int> intervalKernel;
   };
   CapturedFrame& captured(const std::vector<dnaslam::TrackLevel>& levels);
+  // The persistent launch: its phases' times into `timer`.
+  void trackPersistent(const std::vector<dnaslam::TrackLevel>& levels, KernelTimer& timer);
 
   std::shared_ptr<const Context> context_;
   const DnaKernelTable& table_;
@@ -74,6 +85,9 @@ class DnaDeviceTracker final : public dnaslam::Tracker {
   DeviceMemory state_;
   PinnedMemory input_, output_;  // the state as sent at the start of a frame and as read at its end
   std::vector<CapturedFrame> frames_;
+  bool persistent_;
+  DeviceMemory framePartials_;  // the persistent launch's (DnaTrackFrameArgs::partials)
+  rt::Event copyMarks_[4] = {};  // around the persistent launch: before and after each state copy
   int choleskySolves_ = 0, pseudoInverseSolves_ = 0;
 };
 

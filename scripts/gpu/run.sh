@@ -20,7 +20,7 @@
 #             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes; and
 #                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction
 #             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
-#                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device),
+#                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device, tracking-persistent),
 #                        opencl, openmp and cpp
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
@@ -296,13 +296,14 @@ stage_bench() {
 # dnaslam on the RGB-D copy's frames (SLAMPERF_GPU_DNASLAM_FRAMES, default all): cuda with each
 # cuda.reduction in the host loop (cuda.tracking=host: the device tracker takes shuffle and grid
 # only; SLAMPERF_GPU_REDUCTIONS narrows them), cuda with each cuda.tracking (the default reduction;
-# tracking-host is the host loop, tracking-device the device tracker), then opencl, openmp and cpp,
+# tracking-host is the host loop, tracking-device the device tracker, tracking-persistent the
+# cooperative launch), then opencl, openmp and cpp,
 # into runs-dnaslam/<name>.
 stage_dnaslam() {
   [ -f "$tum_rgbd/rgb.txt" ] || { echo "no $tum_rgbd/rgb.txt (scripts/gpu/run.sh --pack-data): skipped"; return 0; }
   local name out backend
   local -a params
-  for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} tracking-host tracking-device \
+  for name in ${SLAMPERF_GPU_REDUCTIONS:-atomic shuffle grid thrust thrust_by_key cub} tracking-host tracking-device tracking-persistent \
     opencl openmp cpp; do
     backend=cuda
     params=(--param "cuda.reduction=$name" --param cuda.tracking=host)
