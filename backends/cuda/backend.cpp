@@ -39,11 +39,11 @@ void registerCudaBackend(BackendRegistry& registry) {
         "in order by the last block: deterministic), thrust (transform_reduce), thrust_by_key (reduce_by_key over "
         "a pixel x value expansion), cub (BlockReduce, then DeviceReduce)",
         {"atomic", "shuffle", "grid", "thrust", "thrust_by_key", "cub"}},
-       {"cuda.tracking", ParamType::choice, "device", 0, 0,
-        "CUDA: where Gauss-Newton runs: host (every reduction's sums to the host, scale and solve there), device "
-        "(the frame's whole loop queued on the GPU as a graph, one round trip a frame; takes cuda.reduction shuffle "
-        "or grid) or persistent (the whole loop in one cooperative launch, a grid barrier a reduction, its own "
-        "deterministic sums whatever cuda.reduction says)",
+       {"cuda.tracking", ParamType::choice, "persistent", 0, 0,
+        "CUDA: where Gauss-Newton runs: persistent (the frame's whole loop in one cooperative launch, a grid barrier "
+        "a reduction, its own deterministic sums whatever cuda.reduction says), device (the whole loop queued on the "
+        "GPU as a graph, one round trip a frame; takes cuda.reduction shuffle or grid) or host (every reduction's "
+        "sums to the host, scale and solve there)",
         {"host", "device", "persistent"}}},
       {}};
 #ifdef SLAMPERF_HAVE_CUDA

@@ -50,8 +50,9 @@ struct DnaSlamOptions {
   // same 30 addresses with every pixel, grid ends in one block adding every partial, and thrust, cub
   // and thrust_by_key take a second launch (and thrust_by_key a pass over 30 floats a pixel).
   DnaReduction reduction = DnaReduction::shuffle;
-  // device by default: 2.85 ms a frame against host's 3.35 on an H200 (docs/PERFORMANCE.md).
-  DnaTracking tracking = DnaTracking::device;
+  // persistent by default: 0.88 ms a frame against device's 1.86 and host's 2.85 on an H200
+  // (docs/PERFORMANCE.md).
+  DnaTracking tracking = DnaTracking::persistent;
 };
 
 // Throws slamperf::Error when there is no device or none matches `device` (listing the devices).

@@ -1,7 +1,8 @@
 // The device tracker: DNA-SLAM's coarse-to-fine Gauss-Newton (dnaslam::Tracker) queued on the GPU
 // for a whole frame, so that a frame's tracking crosses to the host once (the state in, the
 // result out) instead of once per reduction (some 90 times a frame with the default parameters).
-// The cuda backend hands one to dnaslam::Pipeline when `cuda.tracking` is `device`.
+// The cuda backend hands one to dnaslam::Pipeline when `cuda.tracking` is `device` or
+// `persistent` (the default).
 //
 // The loop is the pipeline's (dnaslam::TrackRules); the steps between kernels are dnaslam/solve.h's
 // (startScale, scaleStep, solveAndUpdate, warpOf), run by one device thread (the update kernel) on
