@@ -110,7 +110,8 @@ class Kernels : public SetKernels {
   // for every backend; the CPU backends may run it in parallel.
   CellBox mapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model);
   // The score map's `box` (all of it when the box is the whole grid) to the backend's copy that
-  // weight reads.
+  // weight reads. A map of another size than the last one uploaded goes whole, whatever the box
+  // (the backend's copy is made anew), so the first call makes the copy.
   void regionUpload(const HostMap& map, const CellBox& box);
 
  protected:
@@ -124,7 +125,12 @@ class Kernels : public SetKernels {
   virtual EstimateSums runEstimate(const DeviceImage<float>& particles, const DeviceImage<float>& logWeight) = 0;
   // The serial host update (map.cpp) unless a backend runs it otherwise.
   virtual CellBox runMapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model);
+  // The box is within the map, and the backend's copy has the map's size (or is made anew when
+  // the size differs from the last map's, with the box the whole grid).
   virtual void runRegionUpload(const HostMap& map, const CellBox& box) = 0;
+
+ private:
+  int uploadedWidth_ = 0, uploadedHeight_ = 0;  // the grid of the backend's copy (0: none yet)
 };
 
 }  // namespace slamperf::pfslam

@@ -17,8 +17,9 @@
 //   likelihood  gain * log(zHit exp(-d^2 / (2 sigma^2)) + zRand), d the distance (m) from the
 //               cell's centre to the nearest occupied cell's centre, at most maxDistance (a
 //               likelihood field, Thrun, Burgard, Fox, Probabilistic Robotics, 6.4).
-// Only cells within maxDistance of a changed cell can change their score, so the update recomputes
-// the score map over the changed box grown by that much, and returns that box.
+// A cell's score depends only on which cells are occupied, and only cells within maxDistance of a
+// cell whose occupancy flipped can change their score, so the update recomputes the score map over
+// the box of flipped cells grown by that much (the reach; 0 for count), and returns that box.
 #pragma once
 
 #include <vector>
@@ -59,9 +60,106 @@ struct PfScan {
   std::vector<float2> hits, misses;
 };
 
+// The score of a cell with no occupied cell within reach (and of the outside of the grid): 0 for
+// count, the likelihood at maxDistance for likelihood. A fresh map holds it everywhere.
+float emptyScore(const PfMapModel& model);
+// How far (cells) a change of occupancy changes scores: 0 for count, ceil(maxDistance / res).
+int scoreReach(const PfMapModel& model, float resolution);
+
+// A map of `grid` with every cell unknown (log odds 0, the empty score); grid.outside is set to
+// the empty score.
+HostMap makeHostMap(PfGrid grid, const PfMapModel& model);
+
+// One cycle's update (the top of this file) as passes whose items are independent, so that a
+// backend may spread each pass over threads (updateMapWith); every pass gives the same result in
+// any order:
+//   count    per beam: its cells (Bresenham), counted with atomic increments
+//   apply    per row of the traced box: the log odds of the counted cells, and which flipped
+//            (became occupied or stopped being)
+//   distance per column, then per row of the distance box (likelihood only): the squared
+//            distance to the nearest occupied cell (Felzenszwalb and Huttenlocher's exact
+//            Euclidean distance transform, two 1D passes)
+//   score    per row of the score box: the score map from occupancy or distance
+// The score box is the box of flipped cells grown by the reach; the distance box that grown by
+// the reach again (a cell of the score box finds any occupied cell within reach inside it).
+class MapUpdate {
+ public:
+  MapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model);
+
+  int beams() const { return int(ends_.size()); }
+  void countBeam(int beam);
+
+  int tracedRows() const { return traced_.y1 - traced_.y0; }
+  void applyRow(int row);  // row of the traced box
+  // After the apply pass: the box of flipped cells grown by the reach (empty: no score changes).
+  void finishApply();
+
+  int distanceColumns() const { return distance_.x1 - distance_.x0; }
+  void distanceColumn(int column);  // column of the distance box
+  int distanceRows() const { return score_.y1 - score_.y0; }
+  void distanceRow(int row);  // row of the score box: its distances along the distance box's row
+
+  int scoreRows() const { return score_.y1 - score_.y0; }
+  void scoreRow(int row);  // row of the score box
+
+  bool likelihood() const { return model_.score == PfScoreModel::likelihood; }
+  const CellBox& scoreBox() const { return score_; }
+
+ private:
+  struct Beam {
+    int x, y;  // the end cell (may lie outside the grid)
+    bool hit;
+  };
+  int countIndex(int x, int y) const { return 2 * ((x - traced_.x0) + (traced_.x1 - traced_.x0) * (y - traced_.y0)); }
+
+  HostMap& map_;
+  PfMapModel model_;
+  int laserX_, laserY_;
+  std::vector<Beam> ends_;
+  CellBox traced_, flipped_, score_, distance_;
+  std::vector<unsigned> counts_;               // per traced cell: free, occupied
+  std::vector<CellBox> rowFlips_;              // per traced row: its flipped cells' columns
+  std::vector<float> squared_;                 // per distance cell: squared distance (cells^2)
+  std::vector<float> scoreOfSquared_;          // the likelihood score of each squared distance up to the reach's
+};
+
+// The update with each pass run by forEach(n, f), which calls f(0..n-1) in any order, concurrently
+// if it likes; returns the box of score cells recomputed.
+template <class ForEach>
+CellBox updateMapWith(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model,
+                      ForEach&& forEach) {
+  MapUpdate update(map, laser, scan, model);
+  forEach(update.beams(), [&](int b) { update.countBeam(b); });
+  forEach(update.tracedRows(), [&](int r) { update.applyRow(r); });
+  update.finishApply();
+  if (update.scoreBox().empty()) return {};
+  if (update.likelihood()) {
+    forEach(update.distanceColumns(), [&](int c) { update.distanceColumn(c); });
+    forEach(update.distanceRows(), [&](int r) { update.distanceRow(r); });
+  }
+  forEach(update.scoreRows(), [&](int r) { update.scoreRow(r); });
+  return update.scoreBox();
+}
+
 // The serial update of a cycle (the top of this file): the log odds along every beam of `scan`
 // from `laser`, then the score map over the changed cells grown by the model's reach; returns
 // the box of score cells that changed.
 CellBox updateMap(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model);
+
+// The cells of the line from (x0, y0) to (x1, y1), both included, in order from the first
+// (Bresenham's: one cell per step along the major axis).
+template <class Cell>
+void bresenham(int x0, int y0, int x1, int y1, Cell&& cell) {
+  const int dx = x1 > x0 ? x1 - x0 : x0 - x1, dy = y1 > y0 ? y0 - y1 : y1 - y0;
+  const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
+  int error = dx + dy;
+  for (;;) {
+    cell(x0, y0);
+    if (x0 == x1 && y0 == y1) return;
+    const int e2 = 2 * error;
+    if (e2 >= dy) error += dy, x0 += sx;
+    if (e2 <= dx) error += dx, y0 += sy;
+  }
+}
 
 }  // namespace slamperf::pfslam
