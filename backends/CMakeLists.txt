@@ -1,13 +1,15 @@
 # How kernels run: one library per backend, and the registry that picks one at run time (with
 # each backend's registration, backends/<backend>/backend.cpp, built into every configuration).
-add_library(slamperf_backend_cpp STATIC cpp/host_device.cpp cpp/kfusion.cpp cpp/dnaslam.cpp)
+add_library(slamperf_backend_cpp STATIC cpp/host_device.cpp cpp/kfusion.cpp cpp/dnaslam.cpp
+            cpp/pfslam.cpp)
 target_include_directories(slamperf_backend_cpp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slamperf_backend_cpp PUBLIC slamperf_kernels)
 
 set(SLAMPERF_BACKEND_LIBS slamperf_backend_cpp)
 set(SLAMPERF_BACKEND_DEFS "")
 if(SLAMPERF_HAVE_OPENMP)
-  add_library(slamperf_backend_openmp STATIC openmp/loop.cpp openmp/kfusion.cpp openmp/dnaslam.cpp)
+  add_library(slamperf_backend_openmp STATIC openmp/loop.cpp openmp/kfusion.cpp openmp/dnaslam.cpp
+              openmp/pfslam.cpp)
   target_link_libraries(slamperf_backend_openmp PUBLIC slamperf_backend_cpp OpenMP::OpenMP_CXX)
   list(APPEND SLAMPERF_BACKEND_LIBS slamperf_backend_openmp)
   list(APPEND SLAMPERF_BACKEND_DEFS SLAMPERF_HAVE_OPENMP=1)

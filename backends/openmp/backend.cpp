@@ -9,6 +9,7 @@
 
 #include "openmp/dnaslam.h"
 #include "openmp/kfusion.h"
+#include "openmp/pfslam.h"
 #endif
 
 namespace slamperf {
@@ -56,6 +57,12 @@ void registerOpenmpBackend(BackendRegistry& registry) {
   dnaslam.make = [](const ParamSet& params) { return dnaslam::makeOpenMPKernels(openmpOptions(params)); };
 #endif
   registry.add(std::move(dnaslam));
+
+  KernelsEntry pfslam{"pfslam", "openmp", {}, {}};
+#ifdef SLAMPERF_HAVE_OPENMP
+  pfslam.make = [](const ParamSet& params) { return pfslam::makeOpenMPKernels(openmpOptions(params)); };
+#endif
+  registry.add(std::move(pfslam));
 }
 
 }  // namespace slamperf
