@@ -63,10 +63,11 @@ SLAMPERF_FN PhiloxWords philox4x32(PhiloxWords counter, PhiloxKey key) {
   return x;
 }
 
-// A uniform float in (0, 1) from a random word: its top 24 bits and half a step, so that 0 and 1
-// never occur (a log or a division may take it) and the value is exact in float.
+// A uniform float in (0, 1) from a random word: its top 23 bits and half a step, so that 0 and 1
+// never occur (a log or a division may take it) and the value, (2k + 1) / 2^24, is exact in float.
+// (With 24 bits the half step is not representable near 1: the top word would round to 1.)
 SLAMPERF_FN float philox_uniform(unsigned word) {
-  return (float)(word >> 8) * (1.0f / 16777216.0f) + (0.5f / 16777216.0f);
+  return (float)(word >> 9) * (1.0f / 8388608.0f) + (0.5f / 8388608.0f);
 }
 
 // An approximately standard normal variate from 12 random words (the Irwin-Hall sum of 12

@@ -68,9 +68,10 @@ typedef struct PfMotion {
 #define PF_PI 3.14159265358979f
 #define PF_TWO_PI 6.28318530717959f
 
-// cos(a) and sin(a), as (x, y), to within 3e-7 for |a| up to about 1e4 (Cody-Waite reduction to
-// [-pi/4, pi/4], then Taylor polynomials of degree 8 and 9, whose truncation error there is below
-// 2e-9).
+// cos(a) and sin(a), as (x, y), to within 3e-7 for |a| up to 2 pi (the filter's yaws are in
+// [-pi, pi)): Cody-Waite reduction to [-pi/4, pi/4], then Taylor polynomials of degree 8 and 9,
+// whose truncation error there is below 2e-9. Beyond 2 pi the rounding of q * pio2High grows the
+// error (about 4e-7 at 4 pi, 1e-6 at 8 pi).
 SLAMPERF_FN float2 pf_sincos(float a) {
   const float twoOverPi = 0.636619772367581f;
   const float pio2High = 1.57079637050628662f, pio2Low = -4.37113900018624283e-8f;
