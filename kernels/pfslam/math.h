@@ -116,11 +116,13 @@ SLAMPERF_FN PfPose pf_moveParticle(PfPose p, PfMotion m, PhiloxKey key, unsigned
   return q;
 }
 
-// The index of the cell holding world point (x, y), or -1 outside the grid.
+// The index of the cell holding world point (x, y), or -1 outside the grid. Without branches (and
+// converting only in-range values to int), so that a CPU loop over particles runs in SIMD lanes.
 SLAMPERF_FN int pf_cellIndex(PfGrid g, float x, float y) {
   const float fx = floorf((x - g.originX) / g.resolution), fy = floorf((y - g.originY) / g.resolution);
-  if (!(fx >= 0.0f && fy >= 0.0f && fx < (float)g.width && fy < (float)g.height)) return -1;
-  return (int)fx + g.width * (int)fy;
+  const int inside = fx >= 0.0f && fy >= 0.0f && fx < (float)g.width && fy < (float)g.height;
+  const int cx = (int)(inside ? fx : 0.0f), cy = (int)(inside ? fy : 0.0f);
+  return inside ? cx + g.width * cy : -1;
 }
 
 // The cell index of beam endpoint b (laser frame) under pose p, whose (cos, sin) of yaw is cs.
