@@ -3,9 +3,10 @@ file(GLOB SLAMPERF_HARNESS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
      ${CMAKE_CURRENT_SOURCE_DIR}/datasets/*.cpp)
 list(REMOVE_ITEM SLAMPERF_HARNESS_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(slamperf_harness STATIC ${SLAMPERF_HARNESS_SOURCES})
+find_package(ZLIB REQUIRED)  # CARMEN logs, plain or gzip (datasets/carmen.cpp); tests write gzip with it
 target_include_directories(slamperf_harness PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(slamperf_harness PUBLIC slamperf_backends slamperf_kernels yaml-cpp nlohmann_json::nlohmann_json
-                      fmt::fmt CLI11::CLI11 Threads::Threads PNG::PNG)
+                      fmt::fmt CLI11::CLI11 Threads::Threads PNG::PNG ZLIB::ZLIB)
 target_compile_definitions(slamperf_harness PUBLIC
   SLAMPERF_VERSION="${PROJECT_VERSION}"
   SLAMPERF_BUILD_TYPE="${CMAKE_BUILD_TYPE}"

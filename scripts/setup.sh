@@ -8,7 +8,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev
-  libopencv-dev libopencv-contrib-dev libpng-dev
+  libopencv-dev libopencv-contrib-dev libpng-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev libglfw3-dev
   ocl-icd-opencl-dev opencl-headers pocl-opencl-icd clinfo
 )

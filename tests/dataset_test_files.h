@@ -3,9 +3,11 @@
 #pragma once
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <atomic>
@@ -111,6 +113,21 @@ inline void writeLines(const std::string& path, const std::vector<std::string>& 
   std::string text;
   for (const std::string& line : lines) text += line + "\n";
   writeText(path, text);
+}
+
+// A gzip file of `text` (zlib's own writer, as CARMEN's logs are compressed).
+inline void writeGzip(const std::string& path, const std::string& text) {
+  gzFile file = gzopen(path.c_str(), "wb");
+  ASSERT_NE(file, nullptr) << path;
+  ASSERT_EQ(gzwrite(file, text.data(), unsigned(text.size())), int(text.size()));
+  ASSERT_EQ(gzclose(file), Z_OK);
+}
+
+// A CARMEN FLASER line: the readings, the laser's pose (odometry the same, as in corrected logs),
+// the timestamp.
+inline std::string flaserLine(const std::vector<std::string>& ranges, double x, double y, double theta, double time) {
+  return fmt::format("FLASER {} {} {} {} {} {} {} {} {} host {}", ranges.size(), fmt::join(ranges, " "), x, y, theta,
+                     x, y, theta, time, time);
 }
 
 inline uint32_t crc32(const uint8_t* bytes, size_t count) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "common/error.h"
+#include "datasets/laser.h"
 
 namespace slamperf {
 
@@ -19,6 +20,13 @@ const std::vector<DatasetKind>& datasetKinds() {
           "tum:<dir>[,undistort=yes|no,time=depth|colour]   TUM RGB-D layout (rgb.txt, depth.txt, groundtruth.txt), "
           "also ICL-NUIM's TUM release",
           "raw:<file>  SLAMBench .raw (no intrinsics: set camera=fx,fy,cx,cy)"}},
+        {"laser",
+         "2D laser scans with odometry poses",
+         {"carmen:<file>[,odometry_noise=F,seed=S]  CARMEN log (FLASER or ROBOTLASER1 lines), plain or gzip; "
+          "its corrected poses are the reference, odometry rebuilt from them with seeded noise",
+          fmt::format("synthetic:<world>[,scans=N,seed=S,range_noise=M,odometry_noise=F]  built in, a closed loop, "
+                      "181-beam laser, exact ground truth; worlds: {}",
+                      fmt::join(syntheticLaserWorldNames(), ", "))}},
     };
   }();
   return kinds;
@@ -62,6 +70,7 @@ std::vector<DatasetOption> splitTrailingOptions(const std::string& text, std::st
 std::vector<std::string> datasetOptionKeys(const std::string& scheme) {
   if (scheme == "synthetic") return syntheticOptionKeys();
   if (scheme == "tum") return tumOptionKeys();
+  if (scheme == "carmen") return carmenOptionKeys();
   return {};
 }
 

@@ -62,4 +62,13 @@ std::unique_ptr<LaserDataset> openLaserDataset(const std::string& spec);
 Eigen::Isometry3d toIsometry(const Pose2& pose);
 Pose2 toPose2(const Eigen::Isometry3d& pose);
 
+// The concrete laser datasets, which openLaserDataset dispatches to; each takes the spec's part
+// after the scheme's colon; and the option keys each takes.
+std::unique_ptr<LaserDataset> openCarmenDataset(const std::string& fileAndOptions);
+std::unique_ptr<LaserDataset> openSyntheticLaserDataset(const std::string& worldAndOptions);
+std::vector<std::string> carmenOptionKeys();
+std::vector<std::string> syntheticLaserOptionKeys();
+// The names accepted after the laser kind's "synthetic:".
+std::vector<std::string> syntheticLaserWorldNames();
+
 }  // namespace slamperf
