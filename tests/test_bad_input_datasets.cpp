@@ -21,6 +21,7 @@
 #include "common/error.h"
 #include "dataset_test_files.h"
 #include "datasets/dataset.h"
+#include "datasets/laser.h"
 #include "image_io.h"
 
 namespace slamperf {
@@ -584,6 +585,99 @@ TEST(DatasetsCamera, BinaryRecordsTheSetsDatasetDefaultsAndTheCorrection) {
   EXPECT_EQ(dataset["spec"], tumSpec(dir));
   EXPECT_NE(dataset["description"].get<std::string>().find("lens distortion not corrected"), std::string::npos)
       << dataset["description"];
+}
+
+// ---- 7. CARMEN logs ----------------------------------------------------------------------------
+
+std::string carmenSpec(const std::string& path) { return "carmen:" + path; }
+
+std::string goodFlaser(double time) { return flaserLine({"1", "2", "3"}, 0.5, 0.25, 0.1, time); }
+
+// The error of a log whose third line is `bad` between two good scans, or "(no error)".
+std::string carmenErrorAtLine3(const TempDir& dir, const std::string& bad) {
+  const std::string path = dir / "bad.log";
+  writeLines(path, {"# a CARMEN log", goodFlaser(1), bad, goodFlaser(3)});
+  return errorOf([&] { openLaserDataset(carmenSpec(path)); });
+}
+
+TEST(BadInputCarmen, MalformedFlaserLinesNameTheLineAndTheReason) {
+  TempDir dir("carmen");
+  const std::string at = (dir / "bad.log") + ":3: FLASER: ";
+  EXPECT_EQ(carmenErrorAtLine3(dir, "FLASER 3 1 2 3 0 0 0"), at + "too few fields (8; at least 11 expected)");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "x2", "3"}, 0, 0, 0, 2)),
+            at + "field 4 (a reading) 'x2' is not a number");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, 0, 0, 2) + " extra"),
+            at + "the count does not match the line: n = 3 readings need n + 11 = 14 fields, the line has 15");
+  std::string absurd = flaserLine({"1", "2", "3"}, 0, 0, 0, 2);
+  absurd.replace(0, 8, "FLASER 200000");
+  EXPECT_EQ(carmenErrorAtLine3(dir, absurd),
+            at + "field 2 (n (the number of readings)) '200000' is not a whole number in [1, 100000]");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "nan", "3"}, 0, 0, 0, 2)),
+            at + "field 4 (a reading) 'nan' is not finite");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, 1e999, 0, 2)),
+            at + "field 7 (y) 'inf' is not finite");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, 0, 0, 2).replace(13, 1, "1e999")),
+            at + "field 5 (a reading) '1e999' is not finite");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"-1", "2", "3"}, 0, 0, 0, 2)), at + "reading 1 is negative (-1)");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3", "4"}, 0, 0, 0, 2)),
+            at + "4 readings from -1.5708 rad, 0.785398 rad apart, max range 50 m differ from the first scan's "
+                 "(line 2: 3 readings from -1.5708 rad, 1.5708 rad apart, 50 m): a log holds one laser");
+}
+
+TEST(BadInputCarmen, TimeGoingBackwardsMoreThanASecondNamesBothLines) {
+  TempDir dir("carmen");
+  EXPECT_EQ(carmenErrorAtLine3(dir, goodFlaser(0.5)), "(no error)") << "0.5 s early is restamped, not an error";
+  EXPECT_EQ(carmenErrorAtLine3(dir, goodFlaser(-0.25)),
+            (dir / "bad.log") + ":3: FLASER: time goes backwards: timestamp -0.25 is 1.250 s before line 2's 1 "
+                                "(more than 1 s: lines out of order, or logs joined?)");
+}
+
+TEST(BadInputCarmen, MalformedRobotLaserAndParamLinesNameTheLine) {
+  TempDir dir("carmen");
+  const std::string path = dir / "robot.log";
+  const std::string good = "ROBOTLASER1 0 -1.5 3 1.5 20 0.01 0 3 1 2 3 0 0 0 0 0 0 0 0 0 0.5 0.2 0 5 host 5";
+  writeLines(path, {good, "ROBOTLASER1 0 -1.5 3 1.5 20 0.01 0 3 1 2 3 2 7 0 0 0 0 0 0 0 0.5 0.2 0 6 host 6"});
+  EXPECT_EQ(errorOf([&] { openLaserDataset(carmenSpec(path)); }),
+            path + ":2: ROBOTLASER1: the count does not match the line: num_readings = 3 and num_remissions = 2 "
+                   "need 24 + 3 + 2 = 29 fields, the line has 27");
+  writeLines(path, {"PARAM robot_front_laser_max far nohost 0", good});
+  EXPECT_EQ(errorOf([&] { openLaserDataset(carmenSpec(path)); }),
+            path + ":1: PARAM: field 3 (the parameter's value) 'far' is not a number");
+  writeLines(path, {"# only odometry", "ODOM 0 0 0 0 0 0 1 host 1"});
+  EXPECT_EQ(errorOf([&] { openLaserDataset(carmenSpec(path)); }),
+            path + ": no FLASER or ROBOTLASER1 lines in 2 lines (not a CARMEN log?)");
+}
+
+TEST(BadInputCarmen, UnreadableFileGivesTheSystemsReason) {
+  TempDir dir("carmen");
+  const std::string path = dir / "log.gz";
+  writeGzip(path, goodFlaser(1) + "\n");
+  EXPECT_EQ(errorOf([&] { openLaserDataset(carmenSpec(dir / "missing.log")); }),
+            (dir / "missing.log") + ": does not exist");
+  fs::create_directory(dir / "folder.log");
+  EXPECT_EQ(errorOf([&] { openLaserDataset(carmenSpec(dir / "folder.log")); }),
+            (dir / "folder.log") + ": is a directory");
+  const UnprivilegedOutcome o = errorWithPermissionDenied(dir, path, [&] { openLaserDataset(carmenSpec(path)); });
+  SKIP_UNLESS_RAN(o);
+  EXPECT_EQ(o.error, path + ": cannot open for reading: Permission denied");
+}
+
+// zlib notices corruption only as it decompresses: the garbage before may fail to parse first, and
+// the error must still say that the data is corrupt.
+TEST(BadInputCarmen, CorruptOrTruncatedGzipSaysSo) {
+  TempDir dir("carmen");
+  std::string text;
+  for (int i = 0; i < 200; ++i) text += goodFlaser(i) + "\n";
+  const std::string path = dir / "log.gz";
+  writeGzip(path, text);
+  const std::string bytes = readText(path);
+  std::string corrupt = bytes;
+  for (size_t i = bytes.size() / 2; i < bytes.size() / 2 + 8; ++i) corrupt[i] = char(~corrupt[i]);
+  writeText(path, corrupt);
+  expectErrorContaining([&] { openLaserDataset(carmenSpec(path)); }, {path + ": corrupt gzip data"});
+  writeText(path, bytes.substr(0, bytes.size() - 12));
+  expectErrorContaining([&] { openLaserDataset(carmenSpec(path)); },
+                        {path + ": corrupt gzip data after line ", ": unexpected end of file"});
 }
 
 }  // namespace

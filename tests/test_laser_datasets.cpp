@@ -195,14 +195,13 @@ std::vector<std::string> smallFlaserLog(bool withMaxRangeParam) {
   std::vector<std::string> lines = {"# message formats defined: PARAM SYNC ODOM FLASER RLASER",
                                     "PARAM robot_frontlaser_offset 0.0 nohost 0"};
   if (withMaxRangeParam) lines.push_back("PARAM robot_front_laser_max 40 nohost 0");
-  const std::vector<std::string> more = {
-      "ODOM 0 0 0 0 0 0 0.5 host 0.5",
-      flaserLine({"1.5", "2", "2.25", "81.91", "3"}, 1, 2, 0.5, 1.0),
-      "NEFF 30",
-      "",
-      flaserLine({"1.25", "2", "2.5", "81.91", "3.5"}, 1.5, 2.25, 0.75, 1.5),
-      "ODOM 1.5 2.25 0.75 0 0 0 1.6 host 1.6",
-      flaserLine({"1", "2", "2.75", "81.91", "4"}, 2, 2.75, -3.0, 2.0)};
+  const std::vector<std::string> more = {"ODOM 0 0 0 0 0 0 0.5 host 0.5",
+                                         flaserLine({"1.5", "2", "2.25", "81.91", "3"}, 1, 2, 0.5, 1.0),
+                                         "NEFF 30",
+                                         "",
+                                         flaserLine({"1.25", "2", "2.5", "81.91", "3.5"}, 1.5, 2.25, 0.75, 1.5),
+                                         "ODOM 1.5 2.25 0.75 0 0 0 1.6 host 1.6",
+                                         flaserLine({"1", "2", "2.75", "81.91", "4"}, 2, 2.75, -3.0, 2.0)};
   lines.insert(lines.end(), more.begin(), more.end());
   return lines;
 }
@@ -248,9 +247,10 @@ TEST(CarmenDataset, RobotLaser1GivesItsOwnGeometryAndTheLasersPose) {
   TempDir dir("carmen");
   // Three readings, two remissions; the laser 0.1 m ahead of the robot.
   const auto line = [](double range, double x, double time) {
-    return fmt::format("ROBOTLASER1 0 -1.5 3 1.5 20 0.01 0 3 1 {} 3 2 0.5 0.5 {} 0 0.25 {} 0 0.25 0.3 0.1 0.5 0.2 0 "
-                       "{} host {}",
-                       range, x + 0.1, x, time, time);
+    return fmt::format(
+        "ROBOTLASER1 0 -1.5 3 1.5 20 0.01 0 3 1 {} 3 2 0.5 0.5 {} 0 0.25 {} 0 0.25 0.3 0.1 0.5 0.2 0 "
+        "{} host {}",
+        range, x + 0.1, x, time, time);
   };
   writeLines(dir / "robot.log", {line(2, 0, 10), flaserLine({"1", "2", "3"}, 9, 9, 0, 10.5),
                                  "RAWLASER1 0 -1.5 3 1.5 20 0.01 0 3 1 2 3 0 10.6 host 10.6", line(2.5, 1, 11)});

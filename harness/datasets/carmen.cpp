@@ -59,8 +59,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDefaultMaxRange = 50;  // m
 constexpr double kMaxReadings = 100000;
-constexpr double kTimeTolerance = 1;   // s a scan may be stamped before the previous one
-constexpr double kRestampStep = 1e-3;  // s after the previous scan such a scan is stamped
+constexpr double kTimeTolerance = 1;                        // s a scan may be stamped before the previous one
+constexpr double kRestampStep = 1e-3;                       // s after the previous scan such a scan is stamped
 constexpr const char* kValidKeys = "odometry_noise, seed";  // carmenOptionKeys' too
 
 // ---- reading lines, plain or gzip --------------------------------------------------------------
@@ -88,17 +88,29 @@ class LogLines {
   bool next(std::string& line) {
     line.clear();
     char chunk[1 << 14];
-    while (::gzgets(gz_, chunk, sizeof chunk)) {
+    bool got = false;
+    while (true) {
+      if (!::gzgets(gz_, chunk, sizeof chunk)) {
+        checkStream();  // before a last line without its line end: it may be cut short by corruption
+        break;
+      }
       line += chunk;
-      if (!line.empty() && line.back() == '\n') break;
+      got = true;
+      if (line.back() == '\n') break;
     }
-    if (line.empty()) {
-      checkStream();
-      return false;
-    }
+    if (!got) return false;
     ++number_;
     while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.pop_back();
     return true;
+  }
+
+  // Reads on to the end: a corrupt gzip stream (whose garbage may have failed to parse before
+  // zlib noticed) throws its own Error here.
+  void checkToTheEnd() {
+    char chunk[1 << 16];
+    while (::gzread(gz_, chunk, sizeof chunk) > 0) {
+    }
+    checkStream();
   }
 
   size_t number() const { return number_; }
@@ -112,7 +124,13 @@ class LogLines {
       throw Error(fmt::format("{}: cannot read: {}", path_, std::strerror(errno)));
     }
     if (code != Z_OK && code != Z_STREAM_END) {
-      throw Error(fmt::format("{}: corrupt gzip data after line {}: {}", path_, number_, message));
+      // zlib's message starts with the name it was opened by ("<fd:4>: "), which says nothing here.
+      std::string_view reason = message;
+      if (const size_t colon = reason.find(": "); reason.rfind("<fd:", 0) == 0 && colon != std::string_view::npos) {
+        reason.remove_prefix(colon + 2);
+      }
+      throw Error(fmt::format("{}: corrupt gzip data{}: {}", path_,
+                              number_ ? fmt::format(" after line {}", number_) : "", reason));
     }
   }
 
@@ -149,15 +167,17 @@ class ScanParser {
       }
       return false;
     }
-    ScanKind kind = type == "FLASER" ? ScanKind::flaser : type == "ROBOTLASER1" ? ScanKind::robotlaser1 : ScanKind::none;
+    ScanKind kind = type == "FLASER"        ? ScanKind::flaser
+                    : type == "ROBOTLASER1" ? ScanKind::robotlaser1
+                                            : ScanKind::none;
     if (kind == ScanKind::none || (kind_ != ScanKind::none && kind != kind_)) return false;
     LaserGeometry geometry;
     size_t first = 0, poseAt = 0, timeAt = 0;  // fields of the first reading, the pose, the timestamp
     if (kind == ScanKind::flaser) {
       atLeast(11);
       geometry.beams = count(1, "n (the number of readings)");
-      expectFields(geometry.beams + 11, fmt::format("n = {} readings need n + 11 = {} fields", geometry.beams,
-                                                    geometry.beams + 11));
+      expectFields(geometry.beams + 11,
+                   fmt::format("n = {} readings need n + 11 = {} fields", geometry.beams, geometry.beams + 11));
       const size_t even = geometry.beams % 2 == 0 ? geometry.beams : geometry.beams - 1;
       geometry.angleMin = -kPi / 2;
       geometry.angleStep = kPi / double(even == 0 ? 1 : even);
@@ -171,22 +191,21 @@ class ScanParser {
       geometry.beams = count(8, "num_readings");
       atLeast(geometry.beams + 24);
       const size_t remissions = count(9 + geometry.beams, "num_remissions", true);
-      expectFields(geometry.beams + remissions + 24,
-                   fmt::format("num_readings = {} and num_remissions = {} need 24 + {} + {} = {} fields",
-                               geometry.beams, remissions, geometry.beams, remissions,
-                               geometry.beams + remissions + 24));
+      expectFields(
+          geometry.beams + remissions + 24,
+          fmt::format("num_readings = {} and num_remissions = {} need 24 + {} + {} = {} fields", geometry.beams,
+                      remissions, geometry.beams, remissions, geometry.beams + remissions + 24));
       first = 9, poseAt = 10 + geometry.beams + remissions, timeAt = poseAt + 11;
     }
     if (kind_ == ScanKind::none) {
       kind_ = kind, geometry_ = geometry, firstScanLine_ = number;
     } else if (geometry.beams != geometry_.beams || geometry.angleMin != geometry_.angleMin ||
                geometry.angleStep != geometry_.angleStep || geometry.maxRange != geometry_.maxRange) {
-      throw Error(fmt::format("{}:{}: {} readings from {:g} rad, {:g} rad apart, max range {:g} m differ from the "
-                              "first scan's (line {}: {} readings from {:g} rad, {:g} rad apart, {:g} m): a log "
-                              "holds one laser",
-                              file_, number, geometry.beams, geometry.angleMin, geometry.angleStep,
-                              geometry.maxRange, firstScanLine_, geometry_.beams, geometry_.angleMin,
-                              geometry_.angleStep, geometry_.maxRange));
+      fail(
+          fmt::format("{} readings from {:g} rad, {:g} rad apart, max range {:g} m differ from the first scan's "
+                      "(line {}: {} readings from {:g} rad, {:g} rad apart, {:g} m): a log holds one laser",
+                      geometry.beams, geometry.angleMin, geometry.angleStep, geometry.maxRange, firstScanLine_,
+                      geometry_.beams, geometry_.angleMin, geometry_.angleStep, geometry_.maxRange));
     }
     if (ranges) ranges->resize(geometry.beams);
     for (size_t i = 0; i < geometry.beams; ++i) {
@@ -218,7 +237,8 @@ class ScanParser {
   }
 
   void expectFields(size_t n, const std::string& rule) const {
-    if (fields_.size() != n) fail(fmt::format("the count does not match the line: {}, the line has {}", rule, fields_.size()));
+    if (fields_.size() != n)
+      fail(fmt::format("the count does not match the line: {}, the line has {}", rule, fields_.size()));
   }
 
   double value(size_t i, const char* what) const {
@@ -247,9 +267,10 @@ class ScanParser {
 
   void stamp(double time, std::string_view written, Scan& scan) {
     if (previousLine_ && time < previousTime_ - kTimeTolerance) {
-      fail(fmt::format("time goes backwards: timestamp {} is {:.3f} s before line {}'s {} (more than {:g} s: lines "
-                       "out of order, or logs joined?)",
-                       written, previousTime_ - time, previousLine_, previousWritten_, kTimeTolerance));
+      fail(
+          fmt::format("time goes backwards: timestamp {} is {:.3f} s before line {}'s {} (more than {:g} s: lines "
+                      "out of order, or logs joined?)",
+                      written, previousTime_ - time, previousLine_, previousWritten_, kTimeTolerance));
     }
     scan.timestamp = time;
     if (previousLine_ && time <= previousStamp_) {
@@ -312,13 +333,20 @@ Options parseOptions(const std::string& spec) {
 
 class CarmenDataset : public LaserDataset {
  public:
-  explicit CarmenDataset(Options options) : options_(std::move(options)), odometry_(options_.odometryNoise, options_.seed) {
+  explicit CarmenDataset(Options options)
+      : options_(std::move(options)), odometry_(options_.odometryNoise, options_.seed) {
     LogLines lines(options_.file);
     ScanParser parser(options_.file);
     std::string line;
     Scan scan;
-    while (lines.next(line)) {
-      if (parser.parse(line, lines.number(), scan, nullptr)) reference_.push_back({scan.timestamp, toIsometry(scan.pose)});
+    try {
+      while (lines.next(line)) {
+        if (parser.parse(line, lines.number(), scan, nullptr))
+          reference_.push_back({scan.timestamp, toIsometry(scan.pose)});
+      }
+    } catch (const Error&) {
+      lines.checkToTheEnd();
+      throw;
     }
     if (reference_.empty()) {
       throw Error(fmt::format("{}: no FLASER or ROBOTLASER1 lines in {} lines (not a CARMEN log?)", options_.file,

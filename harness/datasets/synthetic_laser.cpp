@@ -136,8 +136,8 @@ class LoopPath {
  public:
   LoopPath() {
     const double quarter = kPi / 2;  // a quarter circle of radius 1 m
-    const std::pair<double, double> shape[] = {{4.5, 0}, {quarter, 1}, {4, 0}, {quarter, 1}, {9, 0},
-                                               {quarter, 1}, {4, 0}, {quarter, 1}, {4.5, 0}};
+    const std::pair<double, double> shape[] = {{4.5, 0},     {quarter, 1}, {4, 0},       {quarter, 1}, {9, 0},
+                                               {quarter, 1}, {4, 0},       {quarter, 1}, {4.5, 0}};
     Pose2 at{10, 4.5, 0};
     for (const auto& [length, curvature] : shape) {
       pieces_.push_back({at, length, curvature});
@@ -195,8 +195,8 @@ Options parseOptions(const std::string& spec) {
     const char* end = o.value.data() + o.value.size();
     auto [ptr, ec] = std::from_chars(o.value.data(), end, v);
     if (o.value.empty() || ec != std::errc() || ptr != end || v < lo || v > hi) {
-      throw Error(fmt::format("synthetic:{}: {} must be a whole number in [{}, {}], got '{}'", spec, o.key, lo, hi,
-                              o.value));
+      throw Error(
+          fmt::format("synthetic:{}: {} must be a whole number in [{}, {}], got '{}'", spec, o.key, lo, hi, o.value));
     }
     return v;
   };
@@ -263,7 +263,8 @@ class SyntheticLaserDataset : public LaserDataset {
       const double angle = pose.yaw + geometry_.angleMin + double(b) * geometry_.angleStep;
       double range = castRay(plan_, pose.x, pose.y, angle, geometry_.maxRange);
       if (range < geometry_.maxRange && options_.rangeNoise > 0) {
-        range += options_.rangeNoise * laserNoiseNormal(options_.seed, unsigned(index_), unsigned(b), kLaserStreamRange);
+        range +=
+            options_.rangeNoise * laserNoiseNormal(options_.seed, unsigned(index_), unsigned(b), kLaserStreamRange);
         range = std::clamp(range, 0.0, geometry_.maxRange);
       }
       frame.ranges[b] = float(range);
