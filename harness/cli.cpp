@@ -41,8 +41,8 @@ void addRunCommand(CLI::App& app, RunArguments& args) {
   run->add_option("set", o.set, "kernel set (default: a config's `set`, else kfusion)");
   run->add_option("--backend,-b", o.backend, "backend (default: the best available; see `slamperf list`)");
   run->add_option("--dataset,-d", o.dataset,
-                  "synthetic:<scene>[,opts], tum:<dir> or raw:<file> "
-                  "(default: synthetic:room)");
+                  "synthetic:<scene>[,opts], tum:<dir>, raw:<file> or carmen:<file> "
+                  "(default: the set's, synthetic:room; pfslam: synthetic:office)");
   run->add_option("--config,-c", o.configs, "YAML config; repeatable, applied in order")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);

@@ -27,6 +27,7 @@
 #include "common/device.h"
 #include "common/params.h"
 #include "datasets/dataset.h"
+#include "metrics.h"
 #include "profile.h"
 #include "trajectory.h"
 
@@ -68,6 +69,9 @@ class SetRun {
   // The dataset's whole ground truth (empty when it has none).
   virtual const Trajectory& groundTruth() const = 0;
   virtual std::vector<RenderImage> renders() const { return {}; }
+  // Writes the set's own results into the run folder `dir` at the end of the run, after the last
+  // frame (pfslam: its map); nothing by default. Throws Error naming the file that failed.
+  virtual void writeResults(const std::string& dir) const { (void)dir; }
 };
 
 // What start() is given. It fills the report's dataset, input, camera and device fields as it
@@ -88,6 +92,10 @@ struct KernelSetDescriptor {
   // as long as another); throws Error naming them, before the run folder is touched.
   std::function<void(const ParamSet&)> checkParams;
   std::string datasetKind;  // the kind of dataset it reads (datasets/dataset.h)
+  std::string defaultDataset = "synthetic:room";  // what a run without --dataset (or a config's) reads
+  // How the accuracy aligns the estimate onto ground truth: planar for a set whose poses move in a
+  // plane (metrics.h).
+  TrajectoryAlignment trajectoryAlignment = TrajectoryAlignment::rigid;
   // Options added to every dataset spec of its runs that does not set them itself, where the
   // spec's scheme takes them (withDefaultOptions), e.g. undistort=yes for tum: but not for raw:.
   std::vector<DatasetOption> datasetDefaults;

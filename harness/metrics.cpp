@@ -127,7 +127,36 @@ Eigen::Isometry3d rigidAlignment(const std::vector<Eigen::Vector3d>& source,
   return alignment;
 }
 
-AteResult absoluteTrajectoryError(const Trajectory& gt, const Trajectory& est, double maxTimeDiff) {
+Eigen::Isometry3d planarAlignment(const std::vector<Eigen::Vector3d>& source,
+                                  const std::vector<Eigen::Vector3d>& target) {
+  if (source.size() != target.size())
+    throw Error(fmt::format("planar alignment: {} source points but {} target points", source.size(), target.size()));
+  if (source.size() < 2)
+    throw Error(fmt::format("planar alignment needs at least 2 point pairs, got {}", source.size()));
+  const double n = static_cast<double>(source.size());
+  Eigen::Vector3d sourceMean = Eigen::Vector3d::Zero(), targetMean = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < source.size(); ++k) {
+    sourceMean += source[k];
+    targetMean += target[k];
+  }
+  sourceMean /= n;
+  targetMean /= n;
+  // The angle maximising sum t_k . R s_k over the centred points: atan2 of the summed cross and dot
+  // products.
+  double cross = 0, dot = 0;
+  for (size_t k = 0; k < source.size(); ++k) {
+    const Eigen::Vector3d s = source[k] - sourceMean, t = target[k] - targetMean;
+    cross += s.x() * t.y() - s.y() * t.x();
+    dot += s.x() * t.x() + s.y() * t.y();
+  }
+  Eigen::Isometry3d alignment = Eigen::Isometry3d::Identity();
+  alignment.linear() = Eigen::AngleAxisd(std::atan2(cross, dot), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  alignment.translation() = targetMean - alignment.linear() * sourceMean;
+  return alignment;
+}
+
+AteResult absoluteTrajectoryError(const Trajectory& gt, const Trajectory& est, double maxTimeDiff,
+                                  TrajectoryAlignment alignment) {
   const auto matches = associate(gt, est, maxTimeDiff);
   if (matches.size() < 3) {
     throw Error(fmt::format(
@@ -143,7 +172,8 @@ AteResult absoluteTrajectoryError(const Trajectory& gt, const Trajectory& est, d
     estPositions.push_back(est[e].pose.translation());
   }
   AteResult result;
-  result.alignment = rigidAlignment(estPositions, gtPositions);
+  result.alignment = alignment == TrajectoryAlignment::planar ? planarAlignment(estPositions, gtPositions)
+                                                              : rigidAlignment(estPositions, gtPositions);
   std::vector<double> errors(matches.size());
   for (size_t k = 0; k < matches.size(); ++k) {
     errors[k] = (result.alignment * estPositions[k] - gtPositions[k]).norm();

@@ -36,15 +36,30 @@ std::vector<std::pair<size_t, size_t>> associate(const Trajectory& gt, const Tra
 Eigen::Isometry3d rigidAlignment(const std::vector<Eigen::Vector3d>& source,
                                  const std::vector<Eigen::Vector3d>& target);
 
+// The rotation about z and the translation in x and y (no scale) minimising
+// sum |target_k - T source_k|^2 over the points' x and y (the closed form of the 2D problem); z is
+// shifted by the mean difference. For planar trajectories: a 3D alignment of a path with little
+// extent in one direction (a straight drive) can tilt it out of the plane. Needs at least two
+// points; throws slamperf::Error otherwise or when the sizes differ.
+Eigen::Isometry3d planarAlignment(const std::vector<Eigen::Vector3d>& source,
+                                  const std::vector<Eigen::Vector3d>& target);
+
+// How an estimate is aligned onto ground truth before its absolute error is measured.
+enum class TrajectoryAlignment {
+  rigid,   // rigidAlignment (Horn): any rotation and translation
+  planar,  // planarAlignment: a rotation about z and a translation
+};
+
 struct AteResult {
   ErrorStats translation;  // metres
   Eigen::Isometry3d alignment = Eigen::Isometry3d::Identity();  // maps estimate onto ground truth
   size_t matched = 0;      // associated pose pairs
 };
 // Absolute trajectory error: associate, align the estimated positions onto the ground truth
-// (rigidAlignment), then the distance of each aligned position to its ground-truth position.
-// Throws slamperf::Error when fewer than 3 poses associate.
-AteResult absoluteTrajectoryError(const Trajectory& gt, const Trajectory& est, double maxTimeDiff = 0.02);
+// (rigidAlignment, or planarAlignment), then the distance of each aligned position to its
+// ground-truth position. Throws slamperf::Error when fewer than 3 poses associate.
+AteResult absoluteTrajectoryError(const Trajectory& gt, const Trajectory& est, double maxTimeDiff = 0.02,
+                                  TrajectoryAlignment alignment = TrajectoryAlignment::rigid);
 
 struct RpeResult {
   ErrorStats translation;  // m/s

@@ -13,15 +13,17 @@ namespace slamperf {
 namespace fs = std::filesystem;
 using ojson = nlohmann::ordered_json;
 
-AccuracyReport evaluateAccuracy(const Trajectory& groundTruth, const Trajectory& estimate) {
+AccuracyReport evaluateAccuracy(const Trajectory& groundTruth, const Trajectory& estimate,
+                                TrajectoryAlignment alignment) {
   AccuracyReport acc;
   acc.groundTruthPoses = groundTruth.size();
+  acc.alignment = alignment;
   if (groundTruth.empty()) {
     acc.ateUnavailable = acc.rpeUnavailable = "the dataset has no ground truth";
     return acc;
   }
   try {
-    acc.ate = absoluteTrajectoryError(groundTruth, estimate);
+    acc.ate = absoluteTrajectoryError(groundTruth, estimate, 0.02, alignment);
   } catch (const Error& e) {
     acc.ateUnavailable = e.what();
   }
@@ -75,7 +77,8 @@ ojson errorStatsJson(const ErrorStats& s, const std::string& unit) {
 ojson accuracyJson(const AccuracyReport& acc) {
   ojson j = {{"ground_truth_poses", acc.groundTruthPoses}};
   if (acc.ate) {
-    ojson ate = {{"matched", acc.ate->matched}};
+    ojson ate = {{"matched", acc.ate->matched},
+                 {"alignment", acc.alignment == TrajectoryAlignment::planar ? "planar" : "rigid"}};
     ate.update(errorStatsJson(acc.ate->translation, "m"));
     j["ate"] = ate;
   } else {

@@ -22,13 +22,15 @@ namespace slamperf {
 // poses, a run shorter than the RPE delta) says why instead of holding a number.
 struct AccuracyReport {
   size_t groundTruthPoses = 0;
+  TrajectoryAlignment alignment = TrajectoryAlignment::rigid;  // the ATE's
   std::optional<AteResult> ate;
   std::string ateUnavailable;
   std::optional<RpeResult> rpe;
   std::string rpeUnavailable;
 };
 
-AccuracyReport evaluateAccuracy(const Trajectory& groundTruth, const Trajectory& estimate);
+AccuracyReport evaluateAccuracy(const Trajectory& groundTruth, const Trajectory& estimate,
+                                TrajectoryAlignment alignment = TrajectoryAlignment::rigid);
 
 // Everything a run folder's summary says, filled in as the run goes.
 struct RunReport {

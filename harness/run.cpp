@@ -98,7 +98,7 @@ ResolvedRun resolveRun(const RunOptions& options) {
   const std::string chosenBackend = chooseBackend(kernelSet(set), backend);
   // The spec as the set reads it: with the set's default options under the spec's own.
   const std::string dataset = withDefaultOptions(
-      lastSetting(options.dataset, configs, &ConfigFile::dataset, std::string("synthetic:room")),
+      lastSetting(options.dataset, configs, &ConfigFile::dataset, kernelSet(set).defaultDataset),
       kernelSet(set).datasetDefaults);
   const std::optional<size_t> frames = lastCount(options.frames, configs, &ConfigFile::frames);
   if (frames && *frames == 0) throw Error("--frames: at least one frame is needed");
@@ -298,7 +298,7 @@ class RunSession {
           "not evaluated: the run stopped before its dataset and ground truth were read, or before its set-up "
           "finished (see error)";
     } else {
-      report_.accuracy = evaluateAccuracy(groundTruth(), estimate_);
+      report_.accuracy = evaluateAccuracy(groundTruth(), estimate_, kernelSet(run_.set).trajectoryAlignment);
     }
     checkTracking();
   }
@@ -334,6 +334,7 @@ class RunSession {
       }
     };
     attempt([&] { writeTumTrajectory(path("trajectory.txt"), estimate_); });
+    if (setRun_) attempt([&] { setRun_->writeResults(folder_.dir()); });
     const Trajectory truth = groundTruthOfRun();
     if (!truth.empty()) attempt([&] { writeTumTrajectory(path("groundtruth.txt"), truth); });
     attempt([&] { writeSummary(path("summary.json"), report_); });

@@ -25,7 +25,7 @@ namespace slamperf {
 struct RunOptions {
   std::string set;                   // empty: a config's `set`, else kfusion
   std::string backend;               // empty: a config's `backend`, else bestBackend()
-  std::string dataset;               // empty: a config's `dataset`, else synthetic:room
+  std::string dataset;               // empty: a config's `dataset`, else the set's default (synthetic:room)
   std::vector<std::string> configs;  // YAML files, applied in order
   std::vector<std::string> params;   // "key=value", applied in order after the configs
   std::optional<size_t> frames;      // frames to process, warm-up included; empty: a config's, else all

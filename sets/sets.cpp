@@ -9,7 +9,7 @@ namespace slamperf {
 namespace {
 
 std::vector<KernelSetDescriptor>& sets() {
-  static std::vector<KernelSetDescriptor> all = {kfusionSet(), dnaslamSet()};
+  static std::vector<KernelSetDescriptor> all = {kfusionSet(), dnaslamSet(), pfslamSet()};
   return all;
 }
 

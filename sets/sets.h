@@ -8,5 +8,6 @@ namespace slamperf {
 
 KernelSetDescriptor kfusionSet();
 KernelSetDescriptor dnaslamSet();
+KernelSetDescriptor pfslamSet();
 
 }  // namespace slamperf

@@ -15,7 +15,7 @@ std::vector<ParamSpec> paramSpecs() {
        "translation noise (sigma, m) per metre of the odometry increment"},
       {"motion.translation_min", T::real, "0.005", 0, 10, "translation noise floor (sigma, m) every cycle"},
       {"motion.rotation", T::real, "0.05", 0, 10, "rotation noise (sigma, rad) per radian of the odometry turn"},
-      {"motion.rotation_per_m", T::real, "0.02", 0, 10,
+      {"motion.rotation_per_m", T::real, "0.05", 0, 10,
        "rotation noise (sigma, rad) per metre of the odometry increment"},
       {"motion.rotation_min", T::real, "0.002", 0, 10, "rotation noise floor (sigma, rad) every cycle"},
       {"score", T::choice, "likelihood", 0, 0,
