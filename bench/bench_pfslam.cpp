@@ -10,8 +10,9 @@
 // fixed list, so that the map keeps changing as a run's does). Each iteration ends with
 // device().synchronize(), so a GPU backend is timed to completion by the same wall clock.
 //
-// Names: pfslam/<step>/<backend>/<particles> (upload, mapUpdate and regionUpload: /<beams>b), the
-// label is the backend. Counters: particles_per_second and ns_per_particle (beams for upload,
+// Names: pfslam/<step>/<backend>/<particles> (upload and mapUpdate: /<beams>b; regionUpload-region
+// and -whole: the changed box of an 8 m scan, or the whole map), pfslam/cycle/<backend>/<particles>;
+// the label is the backend. Counters: particles_per_second and ns_per_particle (beams for upload,
 // cells for regionUpload); ms_per_cycle and resampled_fraction for cycles. Times are wall clock
 // (UseRealTime): openmp's work is on several threads.
 #include <benchmark/benchmark.h>
@@ -26,6 +27,7 @@
 #include <vector>
 
 #include "bench/counters.h"
+#include "datasets/laser.h"
 #include "pfslam/kernels.h"
 #include "pfslam/map.h"
 #include "pfslam/params.h"
@@ -198,6 +200,60 @@ void benchRegionUpload(benchmark::State& state, const std::string& backend, bool
   bench::reportRates(state, backend, "cell", cells, cells * sizeof(float));
 }
 
+// ---- whole cycles ----
+
+// The synthetic office's scans (datasets/synthetic_laser.cpp: one loop and a bit, 650 scans), read
+// once.
+struct Scans {
+  LaserGeometry geometry;
+  std::vector<LaserFrame> frames;
+};
+
+const Scans& scans() {
+  static const Scans s = [] {
+    Scans out;
+    const std::unique_ptr<LaserDataset> data = openLaserDataset("synthetic:office");
+    out.geometry = data->geometry();
+    for (LaserFrame frame; data->next(frame);) out.frames.push_back(frame);
+    return out;
+  }();
+  return s;
+}
+
+// One cycle per iteration at the default parameters but the particle count, scans in order; at the
+// end of the scans a fresh pipeline starts over (untimed), as a new run would.
+void benchCycle(benchmark::State& state, const std::string& backend, int n) {
+  Kernels& k = kernelsFor(backend);
+  const Scans& s = scans();
+  Params params = fromParams(defaultParams());
+  params.particles = n;
+  const std::unique_ptr<KernelTimer> timer = k.device().makeTimer(kKernelCount, TimingMode::events);
+  const ScanGeometry laser{int(s.geometry.beams), s.geometry.angleMin, s.geometry.angleStep, s.geometry.maxRange};
+  std::unique_ptr<Pipeline> pipeline;
+  size_t next = s.frames.size();
+  long resampled = 0;
+  std::vector<double> ms;
+  std::vector<int> calls;
+  for (auto _ : state) {
+    if (next == s.frames.size()) {
+      state.PauseTiming();
+      pipeline = std::make_unique<Pipeline>(k, params, laser, *timer);
+      next = 0;
+      state.ResumeTiming();
+    }
+    const LaserFrame& f = s.frames[next++];
+    resampled += pipeline->processScan({f.ranges.data(), {f.odometry.x, f.odometry.y, f.odometry.yaw}}).resampled;
+    k.device().synchronize();
+    state.PauseTiming();
+    timer->collect(ms, calls);  // the timer's per-cycle sums, as the harness empties them
+    state.ResumeTiming();
+  }
+  state.SetLabel(backend);
+  state.counters["ms_per_cycle"] =
+      benchmark::Counter(1e-3, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["resampled_fraction"] = double(resampled) / double(state.iterations());
+}
+
 // ---- registration ----
 
 template <class F>
@@ -228,6 +284,10 @@ const bool registered = [] {
     add(fmt::format("pfslam/regionUpload-region/{}", b), [b](benchmark::State& s) { benchRegionUpload(s, b, false); });
     add(fmt::format("pfslam/regionUpload-whole/{}", b), [b](benchmark::State& s) { benchRegionUpload(s, b, true); });
   }
+  for (int n : kCounts)
+    for (const std::string& b : backends)
+      add(fmt::format("pfslam/cycle/{}/{}", b, n), [b, n](benchmark::State& s) { benchCycle(s, b, n); })
+          ->Unit(benchmark::kMillisecond);
   return true;
 }();
 
