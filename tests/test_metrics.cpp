@@ -561,5 +561,23 @@ TEST_F(TrajectoryFile, MissingOrUnreadableFileNamesThePath) {
   }
 }
 
+// A straight drive in the plane with a little sideways wobble, turned 0.3 rad about z and moved:
+// the planar alignment recovers the motion and never tilts the path out of the plane.
+TEST(PlanarAlignment, RecoversARotationAboutZAndATranslation) {
+  std::vector<Eigen::Vector3d> source, target;
+  Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();
+  motion.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  motion.translation() = Eigen::Vector3d(1, 2, 0.5);
+  for (int k = 0; k < 50; ++k) {
+    source.emplace_back(0.1 * k, 0.001 * std::sin(k), 0);
+    target.push_back(motion * source.back());
+  }
+  const Eigen::Isometry3d a = planarAlignment(source, target);
+  EXPECT_TRUE(a.isApprox(motion, 1e-9)) << a.matrix();
+  EXPECT_DOUBLE_EQ(a.linear()(2, 2), 1.0);
+  EXPECT_THROW(planarAlignment({source[0]}, {target[0]}), Error);
+  EXPECT_THROW(planarAlignment(source, {target[0], target[1]}), Error);
+}
+
 }  // namespace
 }  // namespace slamperf

@@ -8,8 +8,11 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "common/error.h"
 #include "cpp/host_device.h"
@@ -17,6 +20,8 @@
 #include "metrics.h"
 #include "pfslam/pipeline.h"
 #include "registry.h"
+#include "run.h"
+#include "run_support.h"
 #include "testing/data.h"
 #include "testing/pfslam_inputs.h"
 
@@ -101,6 +106,31 @@ TEST(PfSlamPipeline, RefusesAGridOfNoCells) {
     EXPECT_STREQ(e.what(),
                  "parameters 'map.size' = 1 and 'map.resolution' = 5: 0 cells a side (must be 1 to 32768)");
   }
+}
+
+// A short run through the harness: the set's default dataset, its columns, a planar ATE and the
+// map written with the results.
+TEST(PfSlamRun, WritesTheMapAndAPlanarAccuracy) {
+  RunOptions defaults;
+  defaults.set = "pfslam";
+  defaults.backend = "cpp";
+  EXPECT_EQ(resolveRun(defaults).dataset, "synthetic:office");
+  test::TempDir dir;
+  RunOptions options = defaults;
+  options.dataset = "synthetic:office,scans=30";
+  options.params = {"particles=200"};
+  options.out = dir / "run";
+  options.quiet = true;
+  std::ostringstream console;
+  EXPECT_EQ(runBenchmark(options, console).framesProcessed, 30u);
+  const std::string csv = test::readText(dir / "run/frames.csv");
+  for (const char* column : {"motion_ms", "regionUpload_ms", "resampled", "ess_fraction", "hits", "changed_cells"})
+    EXPECT_NE(csv.find(column), std::string::npos) << column;
+  const nlohmann::json s = nlohmann::json::parse(test::readText(dir / "run/summary.json"));
+  EXPECT_EQ(s["status"], "complete");
+  EXPECT_EQ(s["accuracy"]["ate"]["alignment"], "planar");
+  EXPECT_LT(s["accuracy"]["ate"]["rmse_m"].get<double>(), 0.05);
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir / "run/map.png"));
 }
 
 }  // namespace
