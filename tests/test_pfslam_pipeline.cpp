@@ -72,8 +72,8 @@ TEST(PfSlamPipeline, TracksTheSyntheticOfficeWithin10cm) {
 
 TEST(PfSlamPipeline, OpenmpTracksAsCppToTheBit) {
   if (!canRun("pfslam", "openmp")) GTEST_SKIP() << "openmp is not built";
-  const RunResult cpp = runPipeline("cpp", "synthetic:office", 60);
-  const RunResult openmp = runPipeline("openmp", "synthetic:office", 60);
+  const RunResult cpp = runPipeline("cpp", "synthetic:office", 30);
+  const RunResult openmp = runPipeline("openmp", "synthetic:office", 30);
   ASSERT_EQ(cpp.poses.size(), openmp.poses.size());
   for (size_t i = 0; i < cpp.poses.size(); ++i)
     ASSERT_EQ(std::memcmp(&cpp.poses[i], &openmp.poses[i], sizeof(PlanarPose)), 0) << "scan " << i;

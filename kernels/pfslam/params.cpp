@@ -33,7 +33,7 @@ std::vector<ParamSpec> paramSpecs() {
       {"map.log_odds_max", T::real, "5", 0, 1000, "log odds are clamped to at most this"},
       {"map.occupied_threshold", T::real, "0.5", -1000, 1000, "a cell is occupied when its log odds exceed this"},
       {"resample.threshold", T::real, "0.5", 0, 1,
-       "resample when the effective sample size is below this fraction of the particles (1: every cycle)"},
+       "resample when the effective sample size is below this fraction of the particles (1: whenever the weights differ)"},
       {"map.resolution", T::real, "0.05", 0.005, 10, "grid cell side (m)"},
       {"map.size", T::real, "80", 1, 10000, "the square grid's side (m); the first pose is at its centre"},
       {"map.upload", T::choice, "region", 0, 0,
