@@ -341,6 +341,13 @@ TEST(CarmenDataset, SharedCorrectedLogsOpen) {
   EXPECT_GT(farthest, 10.0) << "the Intel lab is about 30 m across";
 }
 
+TEST(LaserDatasets, SetDefaultsReachLaserSpecs) {
+  const std::vector<DatasetOption> defaults = {{"odometry_noise", "0.1"}, {"undistort", "yes"}};
+  EXPECT_EQ(withDefaultOptions("carmen:/d/a,b.log", defaults), "carmen:/d/a,b.log,odometry_noise=0.1");
+  EXPECT_EQ(withDefaultOptions("carmen:/d/x.log,odometry_noise=0", defaults), "carmen:/d/x.log,odometry_noise=0");
+  EXPECT_EQ(withDefaultOptions("synthetic:office", defaults), "synthetic:office,odometry_noise=0.1");
+}
+
 TEST(LaserDatasets, BadSpecsListTheValidOnes) {
   expectErrorContaining([] { openLaserDataset("synthetic:mall"); }, {"mall", "office"});
   expectErrorContaining([] { openLaserDataset("synthetic:office,frames=3"); }, {"frames", "scans, seed"});

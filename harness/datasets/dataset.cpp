@@ -68,7 +68,13 @@ std::vector<DatasetOption> splitTrailingOptions(const std::string& text, std::st
 }
 
 std::vector<std::string> datasetOptionKeys(const std::string& scheme) {
-  if (scheme == "synthetic") return syntheticOptionKeys();
+  if (scheme == "synthetic") {
+    std::vector<std::string> keys = syntheticOptionKeys();
+    for (const std::string& key : syntheticLaserOptionKeys()) {
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) keys.push_back(key);
+    }
+    return keys;
+  }
   if (scheme == "tum") return tumOptionKeys();
   if (scheme == "carmen") return carmenOptionKeys();
   return {};

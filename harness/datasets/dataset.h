@@ -187,7 +187,8 @@ struct DatasetOption {
 };
 // `text` ("<head>,k=v,k=v") taken apart into its head and its trailing `,key=value` parts, in order.
 std::vector<DatasetOption> splitTrailingOptions(const std::string& text, std::string& head);
-// The option keys a spec of `scheme` takes ("synthetic", "tum", ...); none for an unknown scheme.
+// The option keys a spec of `scheme` takes ("synthetic", "tum", "carmen", ...); none for an unknown
+// scheme. "synthetic" names a scheme of two kinds (an RGB-D scene, a laser world): both kinds' keys.
 std::vector<std::string> datasetOptionKeys(const std::string& scheme);
 // `spec` with those of `defaults` appended that its scheme takes and the spec does not set itself,
 // e.g. ("tum:/d,time=depth", {undistort=yes, time=colour}) -> "tum:/d,time=depth,undistort=yes".
