@@ -619,6 +619,8 @@ TEST(BadInputCarmen, MalformedFlaserLinesNameTheLineAndTheReason) {
   EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, 0, 0, 2).replace(13, 1, "1e999")),
             at + "field 5 (a reading) '1e999' is not finite");
   EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"-1", "2", "3"}, 0, 0, 0, 2)), at + "reading 1 is negative (-1)");
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "\x89PNG\x01", "3"}, 0, 0, 0, 2)),
+            at + "field 4 (a reading) '\\x89PNG\\x01' is not a number");
   EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3", "4"}, 0, 0, 0, 2)),
             at + "4 readings from -1.5708 rad, 0.785398 rad apart, max range 50 m differ from the first scan's "
                  "(line 2: 3 readings from -1.5708 rad, 1.5708 rad apart, 50 m): a log holds one laser");

@@ -163,6 +163,7 @@ class ScanParser {
     if (type == "PARAM") {
       if (kind_ == ScanKind::none && fields_.size() >= 3 && fields_[1] == "robot_front_laser_max") {
         paramMaxRange_ = value(2, "the parameter's value");
+        if (paramMaxRange_ <= 0) fail(fmt::format("robot_front_laser_max {} is not positive", fields_[2]));
         paramLine_ = number;
       }
       return false;
@@ -232,6 +233,17 @@ class ScanParser {
     throw Error(fmt::format("{}:{}: {}: {}", file_, number_, fields_[0], reason));
   }
 
+  // A field fit for a one-line message: at most 40 characters, other bytes than printable ASCII as
+  // \xNN (a binary file must not garble the terminal).
+  static std::string printable(std::string_view token) {
+    std::string shown;
+    for (size_t i = 0; i < token.size() && i < 40; ++i) {
+      const unsigned char c = static_cast<unsigned char>(token[i]);
+      shown += c >= 0x20 && c < 0x7f ? std::string(1, char(c)) : fmt::format("\\x{:02x}", c);
+    }
+    return token.size() > 40 ? shown + "..." : shown;
+  }
+
   void atLeast(size_t n) const {
     if (fields_.size() < n) fail(fmt::format("too few fields ({}; at least {} expected)", fields_.size(), n));
   }
@@ -247,10 +259,10 @@ class ScanParser {
     const char* end = token.data() + token.size();
     auto [ptr, ec] = std::from_chars(token.data(), end, v);
     if (ptr != end || (ec != std::errc() && ec != std::errc::result_out_of_range)) {
-      fail(fmt::format("field {} ({}) '{}' is not a number", i + 1, what, token));
+      fail(fmt::format("field {} ({}) '{}' is not a number", i + 1, what, printable(token)));
     }
     if (ec == std::errc::result_out_of_range || !std::isfinite(v)) {
-      fail(fmt::format("field {} ({}) '{}' is not finite", i + 1, what, token));
+      fail(fmt::format("field {} ({}) '{}' is not finite", i + 1, what, printable(token)));
     }
     return v;
   }
