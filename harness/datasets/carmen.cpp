@@ -41,6 +41,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -212,7 +213,7 @@ class ScanParser {
     for (size_t i = 0; i < geometry.beams; ++i) {
       const double r = value(first + i, "a reading");
       if (r < 0) fail(fmt::format("reading {} is negative ({})", i + 1, fields_[first + i]));
-      if (ranges) (*ranges)[i] = float(r);
+      if (ranges) (*ranges)[i] = float(std::min(r, 1e30));  // beyond any max range, and within float's
     }
     scan.pose = {value(poseAt, "x"), value(poseAt + 1, "y"), wrapAngle(value(poseAt + 2, "theta"))};
     stamp(value(timeAt, "timestamp"), fields_[timeAt], scan);
