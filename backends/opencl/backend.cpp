@@ -5,6 +5,7 @@
 #ifdef SLAMPERF_HAVE_OPENCL
 #include "opencl/dnaslam.h"
 #include "opencl/kfusion.h"
+#include "opencl/pfslam.h"
 #endif
 
 namespace slamperf {
@@ -13,11 +14,13 @@ void registerOpenclBackend(BackendRegistry& registry) {
   BackendEntry backend{"opencl", {}, {gpuDeviceParam()}, {}};
   KernelsEntry kfusion{"kfusion", "opencl", {}, {}};
   KernelsEntry dnaslam{"dnaslam", "opencl", {}, {}};
+  KernelsEntry pfslam{"pfslam", "opencl", {}, {}};
 #ifdef SLAMPERF_HAVE_OPENCL
   backend.status = opencl::status;
   backend.devices = opencl::describeDevices;
   kfusion.make = [](const ParamSet& params) { return opencl::makeKFusionKernels(params); };
   dnaslam.make = [](const ParamSet& params) { return opencl::makeDnaSlamKernels(params); };
+  pfslam.make = [](const ParamSet& params) { return opencl::makePfSlamKernels(params); };
 #else
   backend.status = [] {
     return BackendStatus{"opencl", false,
@@ -27,6 +30,7 @@ void registerOpenclBackend(BackendRegistry& registry) {
   registry.add(std::move(backend));
   registry.add(std::move(kfusion));
   registry.add(std::move(dnaslam));
+  registry.add(std::move(pfslam));
 }
 
 }  // namespace slamperf

@@ -1,7 +1,8 @@
-// The DNA-SLAM kernel set on OpenCL. The program is kernels/common/portable.h, kernels/dnaslam/math.h
-// and cl/dnaslam.cl, so each pixel is computed by the same math.h functions as on the CPU backends;
-// each method here sets its kernel's arguments and enqueues it. Only scale() and normalEquations()
-// wait for the device: they read their work-groups' partial sums and add them here, in order.
+// The DNA-SLAM kernel set on OpenCL. The program is kernels/common/portable.h, kernels/dnaslam/math.h,
+// cl/reduce.cl and cl/dnaslam.cl, so each pixel is computed by the same math.h functions as on the
+// CPU backends; each method here sets its kernel's arguments and enqueues it. Only scale() and
+// normalEquations() wait for the device: they read their work-groups' partial sums and add them
+// here, in order.
 #include "opencl/dnaslam.h"
 
 #include <algorithm>
@@ -51,7 +52,7 @@ class OpenCLDnaSlam final : public dnaslam::Kernels {
         partials_(device_.sharedQueue(), entry.fp64) {
     std::string origin;
     const std::vector<SourceFile> sources =
-        programSources({"common/portable.h", "dnaslam/math.h", "dnaslam.cl"}, origin);
+        programSources({"common/portable.h", "dnaslam/math.h", "reduce.cl", "dnaslam.cl"}, origin);
     const cl_program program = contextFor(entry)->program(sources, origin, partials_.defines());
     preprocess_ = Kernel(program, "preprocess");
     pyramid_ = Kernel(program, "pyramid");

@@ -7,8 +7,8 @@
 # SLAMPERF_OPENCL_SOURCES, the path it is read from below each of its folders): the files of cl/
 # by their file name, and the per-element math that OpenCL shares with the other backends
 # (kernels/, the dialect of kernels/common/portable.h) by its path relative to kernels/.
-set(SLAMPERF_OPENCL_CL_FILES common.cl kfusion.cl dnaslam.cl)
-set(SLAMPERF_OPENCL_KERNEL_HEADERS common/portable.h dnaslam/math.h)
+set(SLAMPERF_OPENCL_CL_FILES common.cl reduce.cl kfusion.cl dnaslam.cl pfslam.cl)
+set(SLAMPERF_OPENCL_KERNEL_HEADERS common/portable.h common/philox.h dnaslam/math.h pfslam/math.h)
 
 set(_slamperf_cl_names "")
 set(_slamperf_cl_paths "")
@@ -31,7 +31,7 @@ add_custom_command(
   COMMENT "Embedding OpenCL sources: ${_slamperf_cl_name_arg}"
   VERBATIM)
 
-add_library(slamperf_backend_opencl STATIC opencl/runtime.cpp opencl/kfusion.cpp opencl/dnaslam.cpp
+add_library(slamperf_backend_opencl STATIC opencl/runtime.cpp opencl/kfusion.cpp opencl/dnaslam.cpp opencl/pfslam.cpp
                                            ${_slamperf_cl_embedded})
 target_include_directories(slamperf_backend_opencl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slamperf_backend_opencl PUBLIC slamperf_kernels OpenCL::OpenCL PRIVATE fmt::fmt)

@@ -1,6 +1,6 @@
-// The DNA-SLAM kernels in OpenCL C: built after kernels/common/portable.h and kernels/dnaslam/math.h
-// (embedded as "common/portable.h" and "dnaslam/math.h"), whose dna_* functions compute every
-// pixel. This file holds only what OpenCL adds: each kernel's index, loads and stores around one
+// The DNA-SLAM kernels in OpenCL C: built after kernels/common/portable.h, kernels/dnaslam/math.h
+// (embedded as "common/portable.h" and "dnaslam/math.h") and reduce.cl, whose dna_* functions
+// compute every pixel. This file holds only what OpenCL adds: each kernel's index, loads and stores around one
 // call of math.h, and the work-group reductions of scale and normalEquations.
 //
 // Images are dense (row stride = width). Per-pixel kernels run one work-item per pixel over a 2D
@@ -61,31 +61,9 @@ kernel void weights(global float* restrict weight, global const float4* restrict
 // ---- reductions ----
 //
 // A 1D range of work-groups, each of a power of two items; item g of the range adds pixels g,
-// g + range, g + 2 range, ... (neighbouring items read neighbouring pixels), the group's items'
-// sums are added pairwise in local memory, and the group writes its sums to
-// partials[group * terms + k]. The host adds the groups' partials in group order. Sums are double
-// where the device has it (REDUCE_IN_DOUBLE, as the CPU backends), else float.
-
-#ifdef REDUCE_IN_DOUBLE
-#pragma OPENCL EXTENSION cl_khr_fp64 : enable
-typedef double Sum;
-#else
-typedef float Sum;
-#endif
-
-// Adds each item's `terms` sums (sums[k]) over the work-group in scratch (terms x items values),
-// and stores the group's totals in its partials.
-static inline void groupSums(const Sum* sums, int terms, local Sum* scratch, global Sum* partials) {
-  const uint item = get_local_id(0), items = get_local_size(0);
-  for (int k = 0; k < terms; ++k) scratch[k * items + item] = sums[k];
-  barrier(CLK_LOCAL_MEM_FENCE);
-  for (uint span = items / 2; span > 0; span /= 2) {
-    if (item < span)
-      for (int k = 0; k < terms; ++k) scratch[k * items + item] += scratch[k * items + item + span];
-    barrier(CLK_LOCAL_MEM_FENCE);
-  }
-  for (uint k = item; k < (uint)terms; k += items) partials[get_group_id(0) * terms + k] = scratch[k * items];
-}
+// g + range, g + 2 range, ... (neighbouring items read neighbouring pixels), then reduce.cl's
+// groupSums adds the group's items' sums and writes them to partials[group * terms + k]. The
+// host adds the groups' partials in group order.
 
 #define DNA_SCALE_TERMS 4
 

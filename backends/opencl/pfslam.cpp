@@ -1,0 +1,188 @@
+// The particle-filter SLAM kernel set on OpenCL. The program is kernels/common/portable.h,
+// kernels/common/philox.h, kernels/pfslam/math.h, cl/reduce.cl and cl/pfslam.cl, so each particle
+// is moved and scored by the same math.h functions as on the CPU backends; each method here sets
+// its kernel's arguments and enqueues it, or enqueues a copy. What waits for the device: download
+// and estimate (the host needs their results now), and the writes of upload, resample's ancestors
+// and regionUpload, which are blocking because their host memory is the caller's to change once
+// they return (a scan's beams, the ancestors, the host map that the next mapUpdate rewrites).
+#include "opencl/pfslam.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <tuple>
+#include <vector>
+
+#include "opencl/runtime.h"
+
+namespace slamperf::opencl {
+namespace {
+
+using pfslam::CellBox;
+using pfslam::EstimateSums;
+using pfslam::HostMap;
+using pfslam::PfGrid;
+using pfslam::PfMotion;
+using pfslam::PhiloxKey;
+
+// Kernel arguments cross as they are: structs of 4-byte scalars, laid out alike by C++ and OpenCL C.
+static_assert(sizeof(PfMotion) == 20 && sizeof(PfGrid) == 24 && sizeof(PhiloxKey) == 8,
+              "pfslam.cl reads math.h's structs with the host's layout");
+static_assert(sizeof(float2) == 8, "beams are float2, as cl_float2");
+
+constexpr size_t kEstimateTerms = std::tuple_size_v<EstimateSums>;  // pfslam.cl PF_ESTIMATE_TERMS
+static_assert(kEstimateTerms == 5);
+
+// Work-group shapes: CPU runtimes (PoCL) run a group as a loop over its items (vectorised across
+// them) and spread groups over cores; GPUs want whole warps, and small groups so that a thousand
+// particles still reach a dozen multiprocessors (each item's scan score is a serial loop over the
+// beams, so the weight kernel is latency-bound, not occupancy-bound per group).
+struct Shapes {
+  size_t particles;    // the per-particle kernels' group size
+  size_t reduceItems;  // the estimate's group size, a power of two
+  size_t reduceGroupsMax;
+};
+
+Shapes shapesFor(const DeviceEntry& d) {
+  if (cpuLayout(d)) return {64, 64, std::max<size_t>(4 * d.computeUnits, 1)};
+  return {64, 256, std::clamp<size_t>(2 * d.computeUnits, 1, 1024)};
+}
+
+class OpenCLPfSlam final : public pfslam::Kernels {
+ public:
+  explicit OpenCLPfSlam(const DeviceEntry& entry)
+      : device_(std::make_shared<Queue>(contextFor(entry))),
+        shapes_(shapesFor(entry)),
+        partials_(device_.sharedQueue(), entry.fp64) {
+    std::string origin;
+    const std::vector<SourceFile> sources =
+        programSources({"common/portable.h", "common/philox.h", "pfslam/math.h", "reduce.cl", "pfslam.cl"}, origin);
+    const cl_program program = contextFor(entry)->program(sources, origin, partials_.defines());
+    motion_ = Kernel(program, "motion");
+    weight_ = Kernel(program, "weight");
+    gather_ = Kernel(program, "gather");
+    shift_ = Kernel(program, "shift");
+    estimate_ = Kernel(program, "estimate");
+    estimateItems_ = estimate_.reductionGroupSize(entry, shapes_.reduceItems, kEstimateTerms * partials_.sumBytes());
+    partials_.reserve(shapes_.reduceGroupsMax * kEstimateTerms);
+  }
+
+  Device& device() override { return device_; }
+
+ private:
+  void runMotion(DeviceImage<float>& particles, const PfMotion& motion, PhiloxKey key, unsigned cycle) override {
+    const int count = int(particles.size().x);
+    launchParticles(motion_, count, particles.buffer(), count, motion, key, cl_uint(cycle));
+  }
+
+  void runUpload(DeviceImage<float2>& beams, const float2* host, int count) override {
+    if (count == 0) return;
+    Queue& queue = device_.queue();
+    check(clEnqueueWriteBuffer(queue.get(), memOf(beams.buffer()), CL_TRUE, 0, size_t(count) * sizeof(float2), host,
+                               0, nullptr, queue.event()),
+          "clEnqueueWriteBuffer (pfslam upload)");
+    queue.enqueued();
+  }
+
+  void runWeight(DeviceImage<float>& logWeight, const DeviceImage<float>& particles, const DeviceImage<float2>& beams,
+                 int count, const PfGrid& grid) override {
+    if (!map_ || mapWidth_ != grid.width || mapHeight_ != grid.height)
+      throw Error(fmt::format("pfslam weight: the opencl backend holds no score map of the grid's {}x{} cells "
+                              "(regionUpload the host map first)",
+                              grid.width, grid.height));
+    const int n = int(particles.size().x);
+    launchParticles(weight_, n, logWeight.buffer(), particles.buffer(), n, beams.buffer(), count, map_->get(), grid);
+  }
+
+  void runDownload(float* host, const DeviceImage<float>& logWeight) override { logWeight.download(host); }
+
+  void runResample(DeviceImage<float>& particles, DeviceImage<float>& logWeight, const std::vector<int>* ancestors,
+                   float shift) override {
+    const int n = int(particles.size().x);
+    if (!ancestors) {
+      launchParticles(shift_, n, logWeight.buffer(), n, shift);
+      return;
+    }
+    // The gather cannot work in place (particle i may be another's ancestor), so it writes a
+    // second buffer, copied back over the particles on the device.
+    if (!resampled_ || resampled_->bytes() != particles.buffer().bytes()) {
+      resampled_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), particles.buffer().bytes());
+      ancestors_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), size_t(n) * sizeof(int));
+    }
+    ancestors_->write(ancestors->data());
+    launchParticles(gather_, n, resampled_->get(), particles.buffer(), ancestors_->get(), logWeight.buffer(), n);
+    Queue& queue = device_.queue();
+    check(clEnqueueCopyBuffer(queue.get(), resampled_->get(), memOf(particles.buffer()), 0, 0,
+                              particles.buffer().bytes(), 0, nullptr, queue.event()),
+          "clEnqueueCopyBuffer (pfslam resample)");
+    queue.enqueued();
+  }
+
+  // Enough groups of estimateItems_ for about 4 particles a work-item, at most reduceGroupsMax;
+  // the groups' partials added here in group order.
+  EstimateSums runEstimate(const DeviceImage<float>& particles, const DeviceImage<float>& logWeight) override {
+    const size_t n = particles.size().x, items = estimateItems_;
+    const size_t groups = std::clamp<size_t>((n + 4 * items - 1) / (4 * items), 1, shapes_.reduceGroupsMax);
+    estimate_.enqueue<1>(device_.queue(), {groups * items}, {items}, partials_.get(), particles.buffer(),
+                         logWeight.buffer(), int(n), Kernel::LocalBytes{items * kEstimateTerms * partials_.sumBytes()});
+    return partials_.total<kEstimateTerms>(groups);
+  }
+
+  // The device's copy is made at the first call (and again if the grid's size changes) with all of
+  // the host's score map, whatever the box, so that every cell weight reads is the host's; later
+  // calls write the box: rows of the whole width as one contiguous write, a narrower box as a
+  // rectangle (clEnqueueWriteBufferRect, one row of the box after another).
+  void runRegionUpload(const HostMap& map, const CellBox& box) override {
+    const PfGrid& grid = map.grid;
+    const size_t rowBytes = size_t(grid.width) * sizeof(float);
+    Queue& queue = device_.queue();
+    if (!map_ || mapWidth_ != grid.width || mapHeight_ != grid.height) {
+      map_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), rowBytes * size_t(grid.height));
+      mapWidth_ = grid.width, mapHeight_ = grid.height;
+      map_->write(map.score.data());
+      return;
+    }
+    if (box.empty()) return;
+    if (box.x0 == 0 && box.x1 == grid.width) {
+      const size_t offset = rowBytes * size_t(box.y0);
+      check(clEnqueueWriteBuffer(queue.get(), map_->get(), CL_TRUE, offset, rowBytes * size_t(box.y1 - box.y0),
+                                 map.score.data() + offset / sizeof(float), 0, nullptr, queue.event()),
+            "clEnqueueWriteBuffer (pfslam regionUpload)");
+    } else {
+      const size_t origin[3] = {size_t(box.x0) * sizeof(float), size_t(box.y0), 0};
+      const size_t region[3] = {size_t(box.x1 - box.x0) * sizeof(float), size_t(box.y1 - box.y0), 1};
+      check(clEnqueueWriteBufferRect(queue.get(), map_->get(), CL_TRUE, origin, origin, region, rowBytes, 0,
+                                     rowBytes, 0, map.score.data(), 0, nullptr, queue.event()),
+            "clEnqueueWriteBufferRect (pfslam regionUpload)");
+    }
+    queue.enqueued();
+  }
+
+  // A work-item per particle of `count`.
+  template <class... Args>
+  void launchParticles(Kernel& kernel, int count, const Args&... args) {
+    kernel.enqueue<1>(device_.queue(), {size_t(count)}, {shapes_.particles}, args...);
+  }
+
+  OpenCLDevice device_;
+  Shapes shapes_;
+  PartialSums partials_;  // the estimate's per-group sums
+  Kernel motion_, weight_, gather_, shift_, estimate_;
+  size_t estimateItems_ = 1;
+  std::unique_ptr<DeviceBuffer> map_;  // the copy of the host's score map that weight reads
+  int mapWidth_ = 0, mapHeight_ = 0;
+  std::unique_ptr<DeviceBuffer> resampled_, ancestors_;  // resample's gather: its output, its indices
+};
+
+}  // namespace
+
+std::unique_ptr<pfslam::Kernels> makePfSlamKernels(const std::string& device) {
+  return std::make_unique<OpenCLPfSlam>(selectDevice(device));
+}
+
+std::unique_ptr<pfslam::Kernels> makePfSlamKernels(const ParamSet& params) {
+  return makePfSlamKernels(params.has("device") ? params.choice("device") : std::string());
+}
+
+}  // namespace slamperf::opencl
