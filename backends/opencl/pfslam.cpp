@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -58,7 +59,7 @@ class OpenCLPfSlam final : public pfslam::Kernels {
     std::string origin;
     const std::vector<SourceFile> sources =
         programSources({"common/portable.h", "common/philox.h", "pfslam/math.h", "reduce.cl", "pfslam.cl"}, origin);
-    const cl_program program = contextFor(entry)->program(sources, origin, partials_.defines());
+    const cl_program program = contextFor(entry)->program(sources, origin, defines(entry));
     motion_ = Kernel(program, "motion");
     weight_ = Kernel(program, "weight");
     gather_ = Kernel(program, "gather");
@@ -71,6 +72,14 @@ class OpenCLPfSlam final : public pfslam::Kernels {
   Device& device() override { return device_; }
 
  private:
+  // The estimate's sum type, and on CPU devices floor by truncation (portable.h says why; the
+  // same values, so still cpp's bits).
+  std::string defines(const DeviceEntry& entry) const {
+    std::string options = partials_.defines();
+    if (entry.isCpu()) options += " -DSLAMPERF_FLOOR_BY_TRUNCATION=1";
+    return options;
+  }
+
   void runMotion(DeviceImage<float>& particles, const PfMotion& motion, PhiloxKey key, unsigned cycle) override {
     const int count = int(particles.size().x);
     launchParticles(motion_, count, particles.buffer(), count, motion, key, cl_uint(cycle));

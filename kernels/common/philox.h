@@ -31,12 +31,14 @@ SLAMPERF_FN PhiloxWords philox_words(unsigned c0, unsigned c1, unsigned c2, unsi
   return c;
 }
 
-// The high and low halves of a 32 x 32-bit product.
+// The high half of a 32 x 32-bit product. OpenCL C takes it from the 64-bit product too, not
+// mul_hi: PoCL's mul_hi keeps the motion kernel scalar (2.5 times slower), and GPU compilers
+// make either one multiply-high instruction.
 SLAMPERF_FN unsigned philox_mulhi(unsigned a, unsigned b) {
-#if defined(__OPENCL_C_VERSION__) || defined(__OPENCL_VERSION__)
-  return mul_hi(a, b);
-#elif defined(__CUDA_ARCH__)
+#if defined(__CUDA_ARCH__)
   return __umulhi(a, b);
+#elif defined(__OPENCL_C_VERSION__) || defined(__OPENCL_VERSION__)
+  return (unsigned)(((ulong)a * (ulong)b) >> 32);
 #else
   return (unsigned)(((unsigned long long)a * b) >> 32);
 #endif

@@ -14,7 +14,8 @@
 //                           OpenCL C, nothing elsewhere
 //   make_float2, make_float4 vector constructors, spelt as CUDA spells them
 //   sqrtf, fabsf, floorf, fminf, fmaxf   C's float functions; OpenCL C calls them by their
-//                           overloaded names (sqrt, ...), so they are macros there
+//                           overloaded names (sqrt, ...), so they are macros there (floorf: see
+//                           SLAMPERF_FLOOR_BY_TRUNCATION below)
 //   SLAMPERF_NAMESPACE_BEGIN(set) / SLAMPERF_NAMESPACE_END   namespace slamperf::set in C++ and
 //                           CUDA, nothing in OpenCL C (whose functions carry a prefix instead)
 //   SLAMPERF_UNROLL_LOOP    before a loop of fixed trip count: unroll it completely (GCC otherwise
@@ -39,7 +40,20 @@
 #define make_float4(x, y, z, w) ((float4)((x), (y), (z), (w)))
 #define sqrtf sqrt
 #define fabsf fabs
+// floorf is the built-in, except in programs built with -DSLAMPERF_FLOOR_BY_TRUNCATION (the OpenCL
+// backend's pfslam on CPU devices: PoCL's floor is a branchy library call that its vectoriser
+// cannot widen, and a scan score floors twice a beam, which made weight 4x slower): the same value
+// by truncation and a correction, exactly (a float of magnitude 2^23 or more is an integer
+// already; -0, NaN and infinities come back as they are).
+#ifdef SLAMPERF_FLOOR_BY_TRUNCATION
+static inline float slamperf_floorf(float x) {
+  const float t = (float)(int)x;
+  return fabs(x) < 8388608.0f && x != 0.0f ? (t > x ? t - 1.0f : t) : x;
+}
+#define floorf slamperf_floorf
+#else
 #define floorf floor
+#endif
 #define fminf fmin
 #define fmaxf fmax
 
