@@ -7,8 +7,6 @@
 // they return (a scan's beams, the ancestors, the host map that the next mapUpdate rewrites).
 #include "opencl/pfslam.h"
 
-#include <fmt/format.h>
-
 #include <algorithm>
 #include <array>
 #include <string>
@@ -96,10 +94,6 @@ class OpenCLPfSlam final : public pfslam::Kernels {
 
   void runWeight(DeviceImage<float>& logWeight, const DeviceImage<float>& particles, const DeviceImage<float2>& beams,
                  int count, const PfGrid& grid) override {
-    if (!map_ || mapWidth_ != grid.width || mapHeight_ != grid.height)
-      throw Error(fmt::format("pfslam weight: the opencl backend holds no score map of the grid's {}x{} cells "
-                              "(regionUpload the host map first)",
-                              grid.width, grid.height));
     const int n = int(particles.size().x);
     launchParticles(weight_, n, logWeight.buffer(), particles.buffer(), n, beams.buffer(), count, map_->get(), grid);
   }
@@ -138,21 +132,15 @@ class OpenCLPfSlam final : public pfslam::Kernels {
     return partials_.total<kEstimateTerms>(groups);
   }
 
-  // The device's copy is made at the first call (and again if the grid's size changes) with all of
-  // the host's score map, whatever the box, so that every cell weight reads is the host's; later
-  // calls write the box: rows of the whole width as one contiguous write, a narrower box as a
-  // rectangle (clEnqueueWriteBufferRect, one row of the box after another).
+  // The device's copy is allocated at the grid's size at the first call (the interface's first call
+  // is the whole grid: kernels.cpp); a box of whole rows is one contiguous write, a narrower one a
+  // rectangle (clEnqueueWriteBufferRect, the box's rows at the grid's row pitch).
   void runRegionUpload(const HostMap& map, const CellBox& box) override {
     const PfGrid& grid = map.grid;
-    const size_t rowBytes = size_t(grid.width) * sizeof(float);
-    Queue& queue = device_.queue();
-    if (!map_ || mapWidth_ != grid.width || mapHeight_ != grid.height) {
-      map_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), rowBytes * size_t(grid.height));
-      mapWidth_ = grid.width, mapHeight_ = grid.height;
-      map_->write(map.score.data());
-      return;
-    }
+    const size_t rowBytes = size_t(grid.width) * sizeof(float), bytes = rowBytes * size_t(grid.height);
+    if (!map_ || map_->bytes() != bytes) map_ = std::make_unique<DeviceBuffer>(device_.sharedQueue(), bytes);
     if (box.empty()) return;
+    Queue& queue = device_.queue();
     if (box.x0 == 0 && box.x1 == grid.width) {
       const size_t offset = rowBytes * size_t(box.y0);
       check(clEnqueueWriteBuffer(queue.get(), map_->get(), CL_TRUE, offset, rowBytes * size_t(box.y1 - box.y0),
@@ -180,7 +168,6 @@ class OpenCLPfSlam final : public pfslam::Kernels {
   Kernel motion_, weight_, gather_, shift_, estimate_;
   size_t estimateItems_ = 1;
   std::unique_ptr<DeviceBuffer> map_;  // the copy of the host's score map that weight reads
-  int mapWidth_ = 0, mapHeight_ = 0;
   std::unique_ptr<DeviceBuffer> resampled_, ancestors_;  // resample's gather: its output, its indices
 };
 
