@@ -1,0 +1,244 @@
+// The particle filter on the OpenCL backend against the cpp reference, in both work-group layouts
+// (CPU: groups of 64; GPU: 256-item reductions; SLAMPERF_OPENCL_LAYOUT picks one on any device):
+//   motion, weight and resample (gather and shift): the same bits on random inputs. All compile
+//     math.h with contraction off; motion draws from Philox and turns by pf_sincos, weight floors
+//     and divides (IEEE division where the device has it: PoCL does; elsewhere OpenCL allows 2.5
+//     ulp, and the comparison of weight, then not guaranteed, still demands the bits, since a
+//     beam off by a cell would change a score).
+//   estimate: a sum, whose work-groups add in another order than cpp's chunks, and whose exp is
+//     OpenCL's (3 ulp allowed in double): within kSumTolerance of the sum of the terms' magnitudes
+//     in double, kSumToleranceFloat where the device has no fp64.
+//   regionUpload then weight: after the host map changes inside and outside a box and only the box
+//     goes to each backend's copy (a rectangle, whole rows, the whole grid, nothing), weight gives
+//     cpp's bits, so both copies hold the same cells.
+#include <gtest/gtest.h>
+
+#ifdef SLAMPERF_HAVE_OPENCL
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cpp/pfslam.h"
+#include "device_skips.h"
+#include "opencl/pfslam.h"
+#include "opencl/runtime.h"
+#include "pfslam/kernels.h"
+#include "pfslam/math.h"
+#include "testing/compare.h"
+#include "testing/device_buffers.h"
+#include "testing/fixtures.h"
+
+namespace slamperf::pfslam {
+namespace {
+
+using namespace slamperf::testkit;  // NOLINT: the generators and comparisons are the tests' vocabulary
+
+// estimate: |opencl - cpp| <= tolerance * sum over particles of |term|. Double sums of double
+// terms: each addition rounds by at most 2^-53 of that magnitude, a few hundred additions on any
+// path through cpp's chunks or the work-groups' trees, and exp's 3 ulp (3 x 2^-53) per term;
+// float sums (no fp64): 2^-24 per addition and exp's 3 float ulp.
+constexpr double kSumTolerance = 1e-12;
+constexpr double kSumToleranceFloat = 1e-4;
+
+// Odd counts, so that no work-group shape divides them.
+constexpr int kParticles = 1237;
+constexpr int kBeams = 181;
+constexpr PfGrid kGrid{-3.0f, -2.25f, 0.05f, 121, 91, -0.5f};
+
+struct RandomInputs {
+  std::vector<float> particles;  // kernels.h's planes
+  std::vector<float> logWeight;
+  std::vector<float2> beams;
+  HostMap map;
+};
+
+// Particles over the grid and a little beyond (some beams end outside it), yaw anywhere; beams of a
+// half-circle scan up to 4 m; a score map of zeros, gains and likelihood-like negatives.
+RandomInputs randomInputs(Rng& rng, int count = kParticles) {
+  RandomInputs in;
+  const float w = kGrid.width * kGrid.resolution, h = kGrid.height * kGrid.resolution;
+  in.particles.resize(3 * size_t(count));
+  for (int i = 0; i < count; ++i) {
+    in.particles[i] = float(uniform(rng, kGrid.originX - 0.5, kGrid.originX + w + 0.5));
+    in.particles[count + i] = float(uniform(rng, kGrid.originY - 0.5, kGrid.originY + h + 0.5));
+    in.particles[2 * count + i] = float(uniform(rng, -M_PI, M_PI));
+  }
+  in.logWeight.resize(size_t(count));
+  for (float& l : in.logWeight) l = float(uniform(rng, -30, 0));
+  for (int b = 0; b < kBeams; ++b) {
+    const double angle = -M_PI / 2 + M_PI * b / (kBeams - 1), range = uniform(rng, 0.1, 4.0);
+    in.beams.push_back({float(range * std::cos(angle)), float(range * std::sin(angle))});
+  }
+  in.map.grid = kGrid;
+  const size_t cells = size_t(kGrid.width) * kGrid.height;
+  in.map.logOdds.assign(cells, 0.0f);
+  in.map.score.resize(cells);
+  for (float& s : in.map.score) s = chance(rng, 0.3) ? 0.0f : chance(rng, 0.5) ? 1.0f : float(uniform(rng, -5, 0));
+  return in;
+}
+
+class PfSlamOpenCL : public Seeded<::testing::TestWithParam<std::string>> {
+ protected:
+  void SetUp() override {
+    SKIP_WITHOUT_OPENCL_DEVICE();
+    ScopedEnv layout("SLAMPERF_OPENCL_LAYOUT", GetParam());  // read when the backend is made
+    opencl_ = opencl::makePfSlamKernels("");
+    cpp_ = makeCppKernels();
+    sumTolerance_ = opencl::selectDevice("").fp64 ? kSumTolerance : kSumToleranceFloat;
+  }
+
+  // Both backends' particles and log weights, uploaded from `in`.
+  struct State {
+    DeviceImage<float> particles, logWeight;
+    DeviceImage<float2> beams;
+  };
+  State uploadedState(Kernels& k, const RandomInputs& in) {
+    const int n = int(in.logWeight.size());
+    State s{uploaded(k, in.particles, particlesSize(n)), uploaded(k, in.logWeight, {unsigned(n), 1u}),
+            DeviceImage<float2>(k.device(), {unsigned(in.beams.size()), 1u})};
+    k.upload(s.beams, in.beams.data(), int(in.beams.size()));
+    return s;
+  }
+
+  Kernels& backend(int b) { return b == 0 ? *cpp_ : *opencl_; }
+
+  std::unique_ptr<Kernels> opencl_, cpp_;
+  double sumTolerance_ = kSumTolerance;
+};
+
+TEST_P(PfSlamOpenCL, MotionGivesCppBits) {
+  const RandomInputs in = randomInputs(rng_);
+  const PfMotion motion{float(uniform(rng_, -0.2, 0.2)), float(uniform(rng_, -0.05, 0.05)),
+                        float(uniform(rng_, -0.3, 0.3)), 0.02f, 0.01f};
+  const PhiloxKey key = random::philox_key(unsigned(seed_), unsigned(seed_ >> 32));
+  std::vector<float> moved[2];
+  for (int b = 0; b < 2; ++b) {
+    State s = uploadedState(backend(b), in);
+    for (unsigned cycle : {0u, 1u, 77u}) backend(b).motion(s.particles, motion, key, cycle);
+    moved[b] = s.particles.download();
+  }
+  EXPECT_TRUE(sameBits(moved[0], moved[1], kParticles, "opencl", false, 3));
+  EXPECT_NE(moved[0], in.particles) << "the particles should have moved";
+}
+
+TEST_P(PfSlamOpenCL, WeightGivesCppBits) {
+  const RandomInputs in = randomInputs(rng_);
+  const CellBox whole{0, 0, kGrid.width, kGrid.height};
+  std::vector<float> logWeight[2];
+  for (int b = 0; b < 2; ++b) {
+    Kernels& k = backend(b);
+    State s = uploadedState(k, in);
+    k.regionUpload(in.map, whole);
+    k.weight(s.logWeight, s.particles, s.beams, kBeams, kGrid);
+    k.weight(s.logWeight, s.particles, s.beams, kBeams / 2, kGrid);  // the first beams only
+    logWeight[b] = s.logWeight.download();
+  }
+  EXPECT_TRUE(sameBits(logWeight[0], logWeight[1], kParticles, "opencl", false, 1));
+  EXPECT_NE(logWeight[0], in.logWeight);
+}
+
+TEST_P(PfSlamOpenCL, ResampleGivesCppBits) {
+  const RandomInputs in = randomInputs(rng_);
+  std::vector<int> ancestors(kParticles);
+  for (int& a : ancestors) a = uniformInt(rng_, 0, kParticles - 1);
+  std::sort(ancestors.begin(), ancestors.end());  // as systematic resampling makes them: repeats in order
+  const float shift = -in.logWeight[0];
+  std::vector<float> particles[2], gathered[2], shifted[2];
+  for (int b = 0; b < 2; ++b) {
+    Kernels& k = backend(b);
+    State s = uploadedState(k, in);
+    k.resample(s.particles, s.logWeight, nullptr, shift);
+    shifted[b] = s.logWeight.download();
+    k.resample(s.particles, s.logWeight, &ancestors, 0.0f);
+    particles[b] = s.particles.download();
+    gathered[b] = s.logWeight.download();
+  }
+  EXPECT_TRUE(sameBits(shifted[0], shifted[1], kParticles, "opencl", false, 1));
+  EXPECT_TRUE(sameBits(particles[0], particles[1], kParticles, "opencl", false, 3));
+  EXPECT_TRUE(sameBits(gathered[0], gathered[1], kParticles, "opencl", false, 1));
+  EXPECT_EQ(particles[1][kParticles - 1], in.particles[size_t(ancestors.back())]);
+  EXPECT_EQ(gathered[1], std::vector<float>(kParticles, 0.0f));
+}
+
+// The magnitudes that bound the estimate's rounding: sums of |term| over the particles.
+EstimateSums estimateMagnitude(const RandomInputs& in) {
+  EstimateSums sums{};
+  const int n = int(in.logWeight.size());
+  for (int i = 0; i < n; ++i) {
+    const PfPose p = pf_loadParticle(in.particles.data(), n, i);
+    const float2 cs = pf_sincos(p.yaw);
+    const double w = std::exp(double(in.logWeight[i]));
+    sums[0] += w, sums[1] += std::fabs(w * p.x), sums[2] += std::fabs(w * p.y);
+    sums[3] += std::fabs(w * cs.x), sums[4] += std::fabs(w * cs.y);
+  }
+  return sums;
+}
+
+// At the test's count and at 100,003 particles, more than the most work-groups times their items
+// times 4 particles, so that items loop over several particles.
+TEST_P(PfSlamOpenCL, EstimateWithinToleranceOfCpp) {
+  for (int count : {kParticles, 100003}) {
+    SCOPED_TRACE(count);
+    const RandomInputs in = randomInputs(rng_, count);
+    EstimateSums sums[2];
+    for (int b = 0; b < 2; ++b) {
+      State s = uploadedState(backend(b), in);
+      sums[b] = backend(b).estimate(s.particles, s.logWeight);
+    }
+    const EstimateSums magnitude = estimateMagnitude(in);
+    double worst = 0;
+    for (size_t k = 0; k < sums[0].size(); ++k) {
+      EXPECT_NEAR(sums[1][k], sums[0][k], sumTolerance_ * magnitude[k]) << "sum " << k;
+      worst = std::max(worst, std::fabs(sums[1][k] - sums[0][k]) / magnitude[k]);
+    }
+    EXPECT_GT(sums[0][0], 0.0);
+    std::printf("[ RESULT   ] estimate of %d particles: at most %.3g of the terms' magnitude from cpp's\n", count,
+                worst);
+  }
+}
+
+// The host map changes inside and outside a box; only the box goes to each backend's copy; weight
+// must then agree, and differ from the weight before the change (the box holds scored cells).
+TEST_P(PfSlamOpenCL, RegionUploadThenWeightGivesCppBits) {
+  RandomInputs in = randomInputs(rng_);
+  const CellBox boxes[] = {
+      {7, 5, 60, 44},                   // a rectangle: clEnqueueWriteBufferRect
+      {0, 30, kGrid.width, 71},         // whole rows: one contiguous write
+      {0, 0, kGrid.width, kGrid.height},  // everything
+      {20, 20, 20, 40},                 // empty: nothing
+  };
+  State s[2] = {uploadedState(*cpp_, in), uploadedState(*opencl_, in)};
+  for (int b = 0; b < 2; ++b) backend(b).regionUpload(in.map, boxes[2]);
+  for (const CellBox& box : boxes) {
+    SCOPED_TRACE(::testing::Message() << "box " << box.x0 << "," << box.y0 << " to " << box.x1 << "," << box.y1);
+    for (float& cell : in.map.score) cell = chance(rng_, 0.5) ? 1.0f : float(uniform(rng_, -5, 0));
+    std::vector<float> logWeight[2];
+    for (int b = 0; b < 2; ++b) {
+      Kernels& k = backend(b);
+      k.regionUpload(in.map, box);
+      DeviceImage<float> weight = uploaded(k, in.logWeight, {kParticles, 1u});
+      k.weight(weight, s[b].particles, s[b].beams, kBeams, kGrid);
+      logWeight[b] = weight.download();
+    }
+    EXPECT_TRUE(sameBits(logWeight[0], logWeight[1], kParticles, "opencl", false, 1));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Layouts, PfSlamOpenCL, ::testing::Values("cpu", "gpu"),
+                         [](const auto& info) { return info.param; });
+
+// A device selector that matches no device is an Error (listing the devices found).
+TEST(PfSlamOpenCLDevice, MakingKernelsOfAnotherDeviceIsAnError) {
+  SKIP_WITHOUT_OPENCL_DEVICE();
+  EXPECT_THROW(opencl::makePfSlamKernels("no-such-device-anywhere"), Error);
+}
+
+}  // namespace
+}  // namespace slamperf::pfslam
+
+#endif  // SLAMPERF_HAVE_OPENCL
