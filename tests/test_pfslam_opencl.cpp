@@ -1,16 +1,17 @@
-// The particle filter on the OpenCL backend against the cpp reference, in both work-group layouts
-// (CPU: groups of 64; GPU: 256-item reductions; SLAMPERF_OPENCL_LAYOUT picks one on any device):
-//   motion, weight and resample (gather and shift): the same bits on random inputs. All compile
-//     math.h with contraction off; motion draws from Philox and turns by pf_sincos, weight floors
-//     and divides (IEEE division where the device has it: PoCL does; elsewhere OpenCL allows 2.5
-//     ulp, and the comparison of weight, then not guaranteed, still demands the bits, since a
-//     beam off by a cell would change a score).
-//   estimate: a sum, whose work-groups add in another order than cpp's chunks, and whose exp is
+// The particle filter on the OpenCL backend: the kernel suite (pfslam_kernel_suite.h: every kernel
+// against math.h's loops) in the device's own layout, and against the cpp backend itself in both
+// work-group layouts (CPU: groups of 64; GPU: 256-item reductions; SLAMPERF_OPENCL_LAYOUT picks
+// one on any device), on random inputs (testing/pfslam_inputs.h):
+//   motion, weight and resample (gather and shift): the same bits. Both compile math.h with
+//     contraction off; motion draws from Philox and turns by pf_sincos, weight divides and floors
+//     (IEEE division where the device has it, as PoCL and NVIDIA do; elsewhere OpenCL allows
+//     2.5 ulp and a beam could land in another cell, so this test would fail there, and should).
+//   estimate: a sum, whose work-groups add in another order than cpp's blocks, and whose exp is
 //     OpenCL's (3 ulp allowed in double): within kSumTolerance of the sum of the terms' magnitudes
-//     in double, kSumToleranceFloat where the device has no fp64.
-//   regionUpload then weight: after the host map changes inside and outside a box and only the box
-//     goes to each backend's copy (a rectangle, whole rows, the whole grid, nothing), weight gives
-//     cpp's bits, so both copies hold the same cells.
+//     in double, kSumToleranceFloat on a device without fp64.
+//   regionUpload then weight: the host map changes everywhere, only a box goes to each backend's
+//     copy (a rectangle, whole rows, the whole grid, nothing), and weight gives cpp's bits, so
+//     both copies hold the same cells (the new ones in the box, the old ones elsewhere).
 #include <gtest/gtest.h>
 
 #ifdef SLAMPERF_HAVE_OPENCL
@@ -32,15 +33,17 @@
 #include "testing/compare.h"
 #include "testing/device_buffers.h"
 #include "testing/fixtures.h"
+#include "testing/pfslam_inputs.h"
+#include "pfslam_kernel_suite.h"
 
 namespace slamperf::pfslam {
 namespace {
 
-using namespace slamperf::testkit;  // NOLINT: the generators and comparisons are the tests' vocabulary
+using namespace slamperf::pfslamtest;  // NOLINT: the generators are the tests' vocabulary
 
 // estimate: |opencl - cpp| <= tolerance * sum over particles of |term|. Double sums of double
 // terms: each addition rounds by at most 2^-53 of that magnitude, a few hundred additions on any
-// path through cpp's chunks or the work-groups' trees, and exp's 3 ulp (3 x 2^-53) per term;
+// path through cpp's blocks or the work-groups' trees, and exp's 3 ulp (3 x 2^-53) per term;
 // float sums (no fp64): 2^-24 per addition and exp's 3 float ulp.
 constexpr double kSumTolerance = 1e-12;
 constexpr double kSumToleranceFloat = 1e-4;
@@ -48,37 +51,22 @@ constexpr double kSumToleranceFloat = 1e-4;
 // Odd counts, so that no work-group shape divides them.
 constexpr int kParticles = 1237;
 constexpr int kBeams = 181;
-constexpr PfGrid kGrid{-3.0f, -2.25f, 0.05f, 121, 91, -0.5f};
 
 struct RandomInputs {
+  PfGrid grid;
   std::vector<float> particles;  // kernels.h's planes
   std::vector<float> logWeight;
   std::vector<float2> beams;
   HostMap map;
 };
 
-// Particles over the grid and a little beyond (some beams end outside it), yaw anywhere; beams of a
-// half-circle scan up to 4 m; a score map of zeros, gains and likelihood-like negatives.
 RandomInputs randomInputs(Rng& rng, int count = kParticles) {
   RandomInputs in;
-  const float w = kGrid.width * kGrid.resolution, h = kGrid.height * kGrid.resolution;
-  in.particles.resize(3 * size_t(count));
-  for (int i = 0; i < count; ++i) {
-    in.particles[i] = float(uniform(rng, kGrid.originX - 0.5, kGrid.originX + w + 0.5));
-    in.particles[count + i] = float(uniform(rng, kGrid.originY - 0.5, kGrid.originY + h + 0.5));
-    in.particles[2 * count + i] = float(uniform(rng, -M_PI, M_PI));
-  }
-  in.logWeight.resize(size_t(count));
-  for (float& l : in.logWeight) l = float(uniform(rng, -30, 0));
-  for (int b = 0; b < kBeams; ++b) {
-    const double angle = -M_PI / 2 + M_PI * b / (kBeams - 1), range = uniform(rng, 0.1, 4.0);
-    in.beams.push_back({float(range * std::cos(angle)), float(range * std::sin(angle))});
-  }
-  in.map.grid = kGrid;
-  const size_t cells = size_t(kGrid.width) * kGrid.height;
-  in.map.logOdds.assign(cells, 0.0f);
-  in.map.score.resize(cells);
-  for (float& s : in.map.score) s = chance(rng, 0.3) ? 0.0f : chance(rng, 0.5) ? 1.0f : float(uniform(rng, -5, 0));
+  in.grid = randomGrid();
+  in.particles = randomParticles(rng, count, in.grid);
+  in.logWeight = randomLogWeights(rng, count);
+  in.beams = randomBeams(rng, kBeams);
+  in.map = {in.grid, std::vector<float>(size_t(in.grid.width) * in.grid.height, 0.0f), randomScores(rng, in.grid)};
   return in;
 }
 
@@ -128,14 +116,14 @@ TEST_P(PfSlamOpenCL, MotionGivesCppBits) {
 
 TEST_P(PfSlamOpenCL, WeightGivesCppBits) {
   const RandomInputs in = randomInputs(rng_);
-  const CellBox whole{0, 0, kGrid.width, kGrid.height};
+  const CellBox whole{0, 0, in.grid.width, in.grid.height};
   std::vector<float> logWeight[2];
   for (int b = 0; b < 2; ++b) {
     Kernels& k = backend(b);
     State s = uploadedState(k, in);
     k.regionUpload(in.map, whole);
-    k.weight(s.logWeight, s.particles, s.beams, kBeams, kGrid);
-    k.weight(s.logWeight, s.particles, s.beams, kBeams / 2, kGrid);  // the first beams only
+    k.weight(s.logWeight, s.particles, s.beams, kBeams, in.grid);
+    k.weight(s.logWeight, s.particles, s.beams, kBeams / 2, in.grid);  // the first beams only
     logWeight[b] = s.logWeight.download();
   }
   EXPECT_TRUE(sameBits(logWeight[0], logWeight[1], kParticles, "opencl", false, 1));
@@ -144,9 +132,7 @@ TEST_P(PfSlamOpenCL, WeightGivesCppBits) {
 
 TEST_P(PfSlamOpenCL, ResampleGivesCppBits) {
   const RandomInputs in = randomInputs(rng_);
-  std::vector<int> ancestors(kParticles);
-  for (int& a : ancestors) a = uniformInt(rng_, 0, kParticles - 1);
-  std::sort(ancestors.begin(), ancestors.end());  // as systematic resampling makes them: repeats in order
+  const std::vector<int> ancestors = randomAncestors(rng_, kParticles);
   const float shift = -in.logWeight[0];
   std::vector<float> particles[2], gathered[2], shifted[2];
   for (int b = 0; b < 2; ++b) {
@@ -206,23 +192,24 @@ TEST_P(PfSlamOpenCL, EstimateWithinToleranceOfCpp) {
 // must then agree, and differ from the weight before the change (the box holds scored cells).
 TEST_P(PfSlamOpenCL, RegionUploadThenWeightGivesCppBits) {
   RandomInputs in = randomInputs(rng_);
+  const PfGrid& g = in.grid;
   const CellBox boxes[] = {
-      {7, 5, 60, 44},                   // a rectangle: clEnqueueWriteBufferRect
-      {0, 30, kGrid.width, 71},         // whole rows: one contiguous write
-      {0, 0, kGrid.width, kGrid.height},  // everything
-      {20, 20, 20, 40},                 // empty: nothing
+      {7, 5, 160, 144},                // a rectangle: clEnqueueWriteBufferRect
+      {0, 30, g.width, 171},           // whole rows: one contiguous write
+      {0, 0, g.width, g.height},       // everything
+      {20, 20, 20, 40},                // empty: nothing
   };
   State s[2] = {uploadedState(*cpp_, in), uploadedState(*opencl_, in)};
   for (int b = 0; b < 2; ++b) backend(b).regionUpload(in.map, boxes[2]);
   for (const CellBox& box : boxes) {
     SCOPED_TRACE(::testing::Message() << "box " << box.x0 << "," << box.y0 << " to " << box.x1 << "," << box.y1);
-    for (float& cell : in.map.score) cell = chance(rng_, 0.5) ? 1.0f : float(uniform(rng_, -5, 0));
+    in.map.score = randomScores(rng_, g);
     std::vector<float> logWeight[2];
     for (int b = 0; b < 2; ++b) {
       Kernels& k = backend(b);
       k.regionUpload(in.map, box);
       DeviceImage<float> weight = uploaded(k, in.logWeight, {kParticles, 1u});
-      k.weight(weight, s[b].particles, s[b].beams, kBeams, kGrid);
+      k.weight(weight, s[b].particles, s[b].beams, kBeams, g);
       logWeight[b] = weight.download();
     }
     EXPECT_TRUE(sameBits(logWeight[0], logWeight[1], kParticles, "opencl", false, 1));
@@ -231,6 +218,9 @@ TEST_P(PfSlamOpenCL, RegionUploadThenWeightGivesCppBits) {
 
 INSTANTIATE_TEST_SUITE_P(Layouts, PfSlamOpenCL, ::testing::Values("cpu", "gpu"),
                          [](const auto& info) { return info.param; });
+
+// The backend-independent kernel suite (pfslam_kernel_suite.h), in the device's own layout.
+INSTANTIATE_TEST_SUITE_P(OpenCL, PfSlamKernels, ::testing::Values("opencl"), kernelSuiteName);
 
 // A device selector that matches no device is an Error (listing the devices found).
 TEST(PfSlamOpenCLDevice, MakingKernelsOfAnotherDeviceIsAnError) {
