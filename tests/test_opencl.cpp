@@ -20,6 +20,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "datasets/dataset.h"
@@ -49,10 +50,15 @@ namespace fs = std::filesystem;
 // The programs' sources by their embedded names, and where each lives in the source tree: a .cl
 // file in backends/opencl/cl, shared math below kernels/.
 const std::vector<std::string> kKFusionSources = {"common.cl", "kfusion.cl"};
-const std::vector<std::string> kDnaSlamSources = {"common/portable.h", "dnaslam/math.h", "dnaslam.cl"};
+const std::vector<std::string> kDnaSlamSources = {"common/portable.h", "dnaslam/math.h", "reduce.cl", "dnaslam.cl"};
+const std::vector<std::string> kPfSlamSources = {"common/portable.h", "common/philox.h", "pfslam/math.h", "reduce.cl",
+                                                 "pfslam.cl"};
+// Every program's files, each once.
 std::vector<std::string> everySource() {
-  std::vector<std::string> names = kKFusionSources;
-  names.insert(names.end(), kDnaSlamSources.begin(), kDnaSlamSources.end());
+  std::vector<std::string> names;
+  for (const auto* program : {&kKFusionSources, &kDnaSlamSources, &kPfSlamSources})
+    for (const std::string& name : *program)
+      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
   return names;
 }
 bool isClFile(const std::string& name) { return name.size() > 3 && name.compare(name.size() - 3, 3, ".cl") == 0; }
@@ -60,6 +66,7 @@ std::string treePath(const std::string& name) {
   return std::string(SLAMPERF_SOURCE_DIR) + (isClFile(name) ? "/backends/opencl/cl/" : "/kernels/") + name;
 }
 const std::string kTreeKernels = std::string(SLAMPERF_SOURCE_DIR) + "/kernels";
+const std::string kTreeCl = std::string(SLAMPERF_SOURCE_DIR) + "/backends/opencl/cl";
 
 // A fresh folder holding the embedded sources, with `edit` applied to kfusion.cl's text.
 std::string sourceCopy(const std::string& tag, const std::function<void(std::string&)>& edit) {
@@ -240,17 +247,23 @@ TEST(OpenCLSources, EveryFileTurnsContractionOffFirst) {
 }
 
 // Built-ins whose OpenCL precision is looser than C's, or that an implementation may evaluate in
-// another order or with FMAs, would make results differ from cpp's on some devices.
+// another order or with FMAs, would make results differ from cpp's on some devices. The one
+// exception: pfslam.cl's estimate takes exp of the log weights, a sum that is compared within a
+// tolerance anyway (tests/test_pfslam_opencl.cpp), not bit for bit.
 TEST(OpenCLSources, UseNoBuiltInLooserThanC) {
   static const std::regex looser(
       R"(\b(native_\w+|half_\w+|fast_\w+|exp|exp2|exp10|expm1|log|log2|log10|log1p|pow|pown|powr|)"
       R"(rootn|rsqrt|cbrt|hypot|sin|cos|tan|sincos|asin|acos|atan|atan2|sinh|cosh|tanh|erf|erfc|tgamma|)"
       R"(lgamma|mad|fma|dot|length|distance|normalize|cross)\s*\()");
+  const std::vector<std::pair<std::string, std::string>> allowed = {{"pfslam.cl", "exp("}};
   std::string origin;
   for (const opencl::SourceFile& file : opencl::programSources(everySource(), origin)) {
     const std::string code = withoutComments(file.text);
-    std::smatch found;
-    EXPECT_FALSE(std::regex_search(code, found, looser)) << file.name << " calls " << found.str();
+    for (auto it = std::sregex_iterator(code.begin(), code.end(), looser); it != std::sregex_iterator(); ++it) {
+      const std::string call = std::regex_replace(it->str(), std::regex(R"(\s+)"), "");
+      const bool exempt = std::find(allowed.begin(), allowed.end(), std::make_pair(file.name, call)) != allowed.end();
+      EXPECT_TRUE(exempt) << file.name << " calls " << it->str();
+    }
   }
 }
 
@@ -276,7 +289,7 @@ TEST(OpenCLSources, FolderReplacesTheEmbeddedSources) {
 // program prepends what it needs), every #include sitting in a branch for C++ and CUDA only.
 TEST(OpenCLSources, SharedHeadersIncludeNothingInOpenCL) {
   std::string origin;
-  for (const opencl::SourceFile& file : opencl::programSources(kDnaSlamSources, origin)) {
+  for (const opencl::SourceFile& file : opencl::programSources(everySource(), origin)) {
     if (isClFile(file.name)) continue;
     std::istringstream code(withoutComments(file.text));
     std::vector<std::string> open;  // the conditions of the #if blocks around the current line
@@ -305,25 +318,25 @@ TEST(OpenCLSources, SharedHeadersIncludeNothingInOpenCL) {
 }
 
 // SLAMPERF_OPENCL_SOURCES lists folders; each file comes from the first that has it, so a folder
-// of edited .cl files can sit before the source tree's kernels/.
+// of edited .cl files can sit before the source tree's cl/ and kernels/.
 TEST(OpenCLSources, FoldersAreSearchedInOrder) {
   const fs::path folder = fs::temp_directory_path() / fmt::format("slamperf-opencl-folders-{}", getpid());
   fs::create_directories(folder);
   std::ofstream(folder / "dnaslam.cl", std::ios::binary) << "// edited\n";
-  const std::string folders = folder.string() + ":" + kTreeKernels;
+  const std::string folders = folder.string() + ":" + kTreeCl + ":" + kTreeKernels;
   testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folders);
   std::string origin;
   const std::vector<opencl::SourceFile> files = opencl::programSources(kDnaSlamSources, origin);
   EXPECT_EQ(origin, folders);
-  ASSERT_EQ(files.size(), 3u);
-  EXPECT_EQ(files[2].text, "// edited\n");
+  ASSERT_EQ(files.size(), 4u);
+  EXPECT_EQ(files[3].text, "// edited\n");
   std::ifstream math(treePath("dnaslam/math.h"), std::ios::binary);
   EXPECT_EQ(files[1].text, std::string((std::istreambuf_iterator<char>(math)), std::istreambuf_iterator<char>()));
   try {
     opencl::programSources({"nowhere.cl"}, origin);
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("nowhere.cl in " + folder.string() + " or " + kTreeKernels),
+    EXPECT_NE(std::string(e.what()).find("nowhere.cl in " + folder.string() + " or " + kTreeCl + " or " + kTreeKernels),
               std::string::npos)
         << e.what();
   }
@@ -376,7 +389,7 @@ TEST(OpenCLSources, DnaSlamCompileErrorReportsTheBuildLog) {
   replaceOnce(text, "  intensity[i] = dna_intensity(rgb, i);",
               "  undeclared_identifier_in_preprocess = 1;\n  intensity[i] = dna_intensity(rgb, i);");
   std::ofstream(folder / "dnaslam.cl", std::ios::binary) << text;
-  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder.string() + ":" + kTreeKernels);
+  testkit::ScopedEnv use("SLAMPERF_OPENCL_SOURCES", folder.string() + ":" + kTreeCl + ":" + kTreeKernels);
   try {
     opencl::makeDnaSlamKernels("");
     ADD_FAILURE() << "the broken source built";

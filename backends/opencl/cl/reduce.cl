@@ -4,6 +4,8 @@
 // host adds the groups' partials in group order (runtime.h PartialSums), so the result does not
 // depend on how the device scheduled the groups. Sums are double where the device has it
 // (REDUCE_IN_DOUBLE, as the CPU backends), else float.
+#pragma OPENCL FP_CONTRACT OFF
+
 #ifdef REDUCE_IN_DOUBLE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
 typedef double Sum;
