@@ -1,7 +1,8 @@
 // The particle filter on the OpenCL backend: the kernel suite (pfslam_kernel_suite.h: every kernel
 // against math.h's loops) in the device's own layout, and against the cpp backend itself in both
-// work-group layouts (CPU: groups of 64; GPU: 256-item reductions; SLAMPERF_OPENCL_LAYOUT picks
-// one on any device), on random inputs (testing/pfslam_inputs.h):
+// work-group layouts (CPU: 64 particles an item in motionLanes and weightLanes; GPU: a particle an
+// item, 256-item reductions; SLAMPERF_OPENCL_LAYOUT picks one on any device), on random inputs
+// (testing/pfslam_inputs.h):
 //   motion, weight and resample (gather and shift): the same bits. Both compile math.h with
 //     contraction off; motion draws from Philox and turns by pf_sincos, weight divides and floors
 //     (IEEE division where the device has it, as PoCL and NVIDIA do; elsewhere OpenCL allows

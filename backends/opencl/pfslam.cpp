@@ -33,19 +33,24 @@ static_assert(sizeof(float2) == 8, "beams are float2, as cl_float2");
 constexpr size_t kEstimateTerms = std::tuple_size_v<EstimateSums>;  // pfslam.cl PF_ESTIMATE_TERMS
 static_assert(kEstimateTerms == 5);
 
-// Work-group shapes: CPU runtimes (PoCL) run a group as a loop over its items (vectorised across
-// them) and spread groups over cores; GPUs want whole warps, and small groups so that a thousand
-// particles still reach a dozen multiprocessors (each item's scan score is a serial loop over the
-// beams, so the weight kernel is latency-bound, not occupancy-bound per group).
+// Work-group shapes and kernel variants. CPU runtimes (PoCL) vectorise a loop inside a work-item,
+// not their loop over a group's items: there motion and weight take kLanes particles an item
+// (motionLanes, weightLanes) in small groups, a few groups per core. GPUs take a particle an item
+// in small groups, so that a thousand particles still reach a dozen multiprocessors (an item's
+// scan score is a serial loop over the beams: the weight kernel is latency-bound).
 struct Shapes {
-  size_t particles;    // the per-particle kernels' group size
+  bool lanes;          // motionLanes and weightLanes, kLanes particles an item, in groups of lanesGroup
+  size_t lanesGroup;
+  size_t particles;    // the group size of the per-particle kernels
   size_t reduceItems;  // the estimate's group size, a power of two
   size_t reduceGroupsMax;
 };
 
+constexpr int kLanes = 64;  // pfslam.cl PF_LANES
+
 Shapes shapesFor(const DeviceEntry& d) {
-  if (cpuLayout(d)) return {64, 64, std::max<size_t>(4 * d.computeUnits, 1)};
-  return {64, 256, std::clamp<size_t>(2 * d.computeUnits, 1, 1024)};
+  if (cpuLayout(d)) return {true, 4, 64, 64, std::max<size_t>(4 * d.computeUnits, 1)};
+  return {false, 1, 64, 256, std::clamp<size_t>(2 * d.computeUnits, 1, 1024)};
 }
 
 class OpenCLPfSlam final : public pfslam::Kernels {
@@ -58,8 +63,8 @@ class OpenCLPfSlam final : public pfslam::Kernels {
     const std::vector<SourceFile> sources =
         programSources({"common/portable.h", "common/philox.h", "pfslam/math.h", "reduce.cl", "pfslam.cl"}, origin);
     const cl_program program = contextFor(entry)->program(sources, origin, defines(entry));
-    motion_ = Kernel(program, "motion");
-    weight_ = Kernel(program, "weight");
+    motion_ = Kernel(program, shapes_.lanes ? "motionLanes" : "motion");
+    weight_ = Kernel(program, shapes_.lanes ? "weightLanes" : "weight");
     gather_ = Kernel(program, "gather");
     shift_ = Kernel(program, "shift");
     estimate_ = Kernel(program, "estimate");
@@ -80,7 +85,7 @@ class OpenCLPfSlam final : public pfslam::Kernels {
 
   void runMotion(DeviceImage<float>& particles, const PfMotion& motion, PhiloxKey key, unsigned cycle) override {
     const int count = int(particles.size().x);
-    launchParticles(motion_, count, particles.buffer(), count, motion, key, cl_uint(cycle));
+    launchLanes(motion_, count, particles.buffer(), count, motion, key, cl_uint(cycle));
   }
 
   void runUpload(DeviceImage<float2>& beams, const float2* host, int count) override {
@@ -95,7 +100,7 @@ class OpenCLPfSlam final : public pfslam::Kernels {
   void runWeight(DeviceImage<float>& logWeight, const DeviceImage<float>& particles, const DeviceImage<float2>& beams,
                  int count, const PfGrid& grid) override {
     const int n = int(particles.size().x);
-    launchParticles(weight_, n, logWeight.buffer(), particles.buffer(), n, beams.buffer(), count, map_->get(), grid);
+    launchLanes(weight_, n, logWeight.buffer(), particles.buffer(), n, beams.buffer(), count, map_->get(), grid);
   }
 
   void runDownload(float* host, const DeviceImage<float>& logWeight) override { logWeight.download(host); }
@@ -160,6 +165,12 @@ class OpenCLPfSlam final : public pfslam::Kernels {
   template <class... Args>
   void launchParticles(Kernel& kernel, int count, const Args&... args) {
     kernel.enqueue<1>(device_.queue(), {size_t(count)}, {shapes_.particles}, args...);
+  }
+  // motion's and weight's variant: a work-item per particle, or per kLanes of them.
+  template <class... Args>
+  void launchLanes(Kernel& kernel, int count, const Args&... args) {
+    if (!shapes_.lanes) return launchParticles(kernel, count, args...);
+    kernel.enqueue<1>(device_.queue(), {(size_t(count) + kLanes - 1) / kLanes}, {shapes_.lanesGroup}, args...);
   }
 
   OpenCLDevice device_;

@@ -25,6 +25,66 @@ kernel void weight(global float* restrict logWeight, global const float* restric
   logWeight[i] += pf_scanScore(pf_loadParticle(particles, count, i), beams, beamCount, map, grid);
 }
 
+// ---- the CPU layout's motion and weight: particles in SIMD lanes ----
+//
+// PoCL vectorises a loop inside a work-item far better than its loop over a work-group's items
+// (README.md), so on CPU devices a work-item takes PF_LANES neighbouring particles (the last item
+// fewer) and loops over them; weight turns pf_scanScore's loop inside out, beams outer and the
+// item's particles inner (the map lookups become gathers). Each particle still adds its beams'
+// scores in beam order, and every value is the same math.h call's, so the bits are those of
+// motion and weight above. Per-lane state is in arrays of scalars: PoCL keeps arrays of structs
+// in memory.
+#define PF_LANES 64
+
+kernel void motionLanes(global float* restrict particles, int count, PfMotion motion, PhiloxKey key, uint cycle) {
+  const int first = get_global_id(0) * PF_LANES;
+  const int lanes = min(PF_LANES, count - first);
+  if (lanes <= 0) return;
+  float x[PF_LANES], y[PF_LANES], yaw[PF_LANES];
+  for (int l = 0; l < lanes; ++l) {
+    const PfPose p = pf_loadParticle(particles, count, first + l);
+    x[l] = p.x, y[l] = p.y, yaw[l] = p.yaw;
+  }
+  for (int l = 0; l < lanes; ++l) {
+    PfPose p;
+    p.x = x[l], p.y = y[l], p.yaw = yaw[l];
+    const PfPose q = pf_moveParticle(p, motion, key, (uint)(first + l), cycle);
+    x[l] = q.x, y[l] = q.y, yaw[l] = q.yaw;
+  }
+  for (int l = 0; l < lanes; ++l) {
+    PfPose q;
+    q.x = x[l], q.y = y[l], q.yaw = yaw[l];
+    pf_storeParticle(particles, count, first + l, q);
+  }
+}
+
+kernel void weightLanes(global float* restrict logWeight, global const float* restrict particles, int count,
+                        global const float2* restrict beams, int beamCount, global const float* restrict map,
+                        PfGrid grid) {
+  const int first = get_global_id(0) * PF_LANES;
+  const int lanes = min(PF_LANES, count - first);
+  if (lanes <= 0) return;
+  float x[PF_LANES], y[PF_LANES], c[PF_LANES], s[PF_LANES], score[PF_LANES];
+  for (int l = 0; l < lanes; ++l) {
+    const PfPose p = pf_loadParticle(particles, count, first + l);
+    const float2 cs = pf_sincos(p.yaw);
+    x[l] = p.x, y[l] = p.y, c[l] = cs.x, s[l] = cs.y, score[l] = 0.0f;
+  }
+  for (int b = 0; b < beamCount; ++b) {
+    const float2 e = beams[b];
+    for (int l = 0; l < lanes; ++l) {
+      PfPose p;
+      p.x = x[l], p.y = y[l], p.yaw = 0.0f;  // yaw enters through (c, s) only
+      const int cell = pf_endpointCell(grid, p, make_float2(c[l], s[l]), e);
+      const float inside = map[max(cell, 0)];  // an unconditional lookup: a plain gather
+      score[l] += cell >= 0 ? inside : grid.outside;
+    }
+  }
+  for (int l = 0; l < lanes; ++l) logWeight[first + l] += score[l];
+}
+
+// ---- resampling ----
+
 // Resampling's gather: particle i of `resampled` is particle ancestors[i] of `particles`, and its
 // log weight 0. The host copies `resampled` over `particles` after it.
 kernel void gather(global float* restrict resampled, global const float* restrict particles,
