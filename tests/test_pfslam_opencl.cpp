@@ -26,11 +26,14 @@
 #include <vector>
 
 #include "cpp/pfslam.h"
+#include "datasets/laser.h"
 #include "device_skips.h"
 #include "opencl/pfslam.h"
 #include "opencl/runtime.h"
 #include "pfslam/kernels.h"
 #include "pfslam/math.h"
+#include "pfslam/params.h"
+#include "pfslam/pipeline.h"
 #include "testing/compare.h"
 #include "testing/device_buffers.h"
 #include "testing/fixtures.h"
@@ -219,6 +222,67 @@ TEST_P(PfSlamOpenCL, RegionUploadThenWeightGivesCppBits) {
 
 INSTANTIATE_TEST_SUITE_P(Layouts, PfSlamOpenCL, ::testing::Values("cpu", "gpu"),
                          [](const auto& info) { return info.param; });
+
+// ---- the pipeline ----
+
+struct Track {
+  std::vector<PlanarPose> poses;
+  std::vector<CycleStatus> status;
+};
+
+Track runPipeline(Kernels& kernels, const std::string& spec, const std::string& upload) {
+  const auto dataset = openLaserDataset(spec);
+  ParamSet set = defaultParams();
+  set.set("particles", "500");
+  set.set("map.size", "30");
+  set.set("map.upload", upload);
+  const Params params = fromParams(set);
+  const LaserGeometry& g = dataset->geometry();
+  const auto timer = kernels.device().makeTimer(kKernelCount, TimingMode::events);
+  Pipeline pipeline(kernels, params, ScanGeometry{int(g.beams), g.angleMin, g.angleStep, g.maxRange}, *timer);
+  Track track;
+  LaserFrame frame;
+  std::vector<double> ms;
+  std::vector<int> calls;
+  while (dataset->next(frame)) {
+    track.status.push_back(pipeline.processScan({frame.ranges.data(), {frame.odometry.x, frame.odometry.y,
+                                                                       frame.odometry.yaw}}));
+    timer->collect(ms, calls);  // as a run does: releases the cycle's profiling events
+    track.poses.push_back(pipeline.pose());
+  }
+  return track;
+}
+
+// Cycles of the synthetic office on both backends, the map uploaded by region and whole: the same
+// resampling decisions, and every estimate within kPose of cpp's (the estimate's sums differ in
+// their last bits; everything else is the same bits, so the tracks stay together).
+constexpr double kPose = 1e-6;  // m and rad
+
+TEST(PfSlamOpenCLPipeline, SyntheticOfficeFollowsCpp) {
+  SKIP_WITHOUT_OPENCL_DEVICE();
+  const std::string office = "synthetic:office,scans=40";
+  const std::unique_ptr<Kernels> cpp = makeCppKernels(), ocl = opencl::makePfSlamKernels("");
+  for (const char* upload : {"region", "whole"}) {
+    SCOPED_TRACE(upload);
+    const Track expected = runPipeline(*cpp, office, upload), actual = runPipeline(*ocl, office, upload);
+    ASSERT_EQ(expected.poses.size(), 40u);
+    ASSERT_EQ(actual.poses.size(), expected.poses.size());
+    double worst = 0;
+    int resampled = 0;
+    for (size_t c = 0; c < expected.poses.size(); ++c) {
+      SCOPED_TRACE(::testing::Message() << "cycle " << c);
+      const PlanarPose &e = expected.poses[c], &a = actual.poses[c];
+      EXPECT_EQ(actual.status[c].resampled, expected.status[c].resampled);
+      resampled += expected.status[c].resampled;
+      const double d = std::max({std::fabs(a.x - e.x), std::fabs(a.y - e.y), std::fabs(a.yaw - e.yaw)});
+      worst = std::max(worst, d);
+      EXPECT_LT(d, kPose);
+    }
+    EXPECT_GT(resampled, 0) << "the run should resample";
+    std::printf("[ RESULT   ] opencl vs cpp over %zu cycles (map.upload=%s): at most %.3g m or rad apart\n",
+                expected.poses.size(), upload, worst);
+  }
+}
 
 // The backend-independent kernel suite (pfslam_kernel_suite.h), in the device's own layout.
 INSTANTIATE_TEST_SUITE_P(OpenCL, PfSlamKernels, ::testing::Values("opencl"), kernelSuiteName);
