@@ -50,7 +50,7 @@ using namespace slamperf::pfslamtest;  // NOLINT: the generators are the tests' 
 // path through cpp's blocks or the work-groups' trees, and exp's 3 ulp (3 x 2^-53) per term;
 // float sums (no fp64): 2^-24 per addition and exp's 3 float ulp.
 constexpr double kSumTolerance = 1e-12;
-constexpr double kSumToleranceFloat = 1e-4;
+constexpr double kSumToleranceFloat = 1e-5;
 
 // Odd counts, so that no work-group shape divides them.
 constexpr int kParticles = 1237;
