@@ -5,6 +5,7 @@
 #ifdef SLAMPERF_HAVE_CUDA
 #include "cuda/dnaslam.h"
 #include "cuda/kfusion.h"
+#include "cuda/pfslam.h"
 #endif
 
 namespace slamperf {
@@ -44,6 +45,14 @@ void registerCudaBackend(BackendRegistry& registry) {
         "(the frame's whole loop queued on the GPU, one round trip a frame; takes cuda.reduction shuffle or grid)",
         {"host", "device"}}},
       {}};
+  KernelsEntry pfslam{
+      "pfslam",
+      "cuda",
+      {{"cuda.map_read", ParamType::choice, "texture", 0, 0,
+        "CUDA: how weight reads the score map: texture (a texture object over a cudaArray, tex2D at the cell's "
+        "centre, as the CUDA particle-filter paper) or global (plain loads from a linear copy); the same scores",
+        {"texture", "global"}}},
+      {}};
 #ifdef SLAMPERF_HAVE_CUDA
   backend.status = [] {
     BackendStatus status = cuda::status();
@@ -52,6 +61,7 @@ void registerCudaBackend(BackendRegistry& registry) {
   };
   kfusion.make = [](const ParamSet& params) { return cuda::makeKFusionKernels(params); };
   dnaslam.make = [](const ParamSet& params) { return cuda::makeDnaSlamKernels(params); };
+  pfslam.make = [](const ParamSet& params) { return cuda::makePfSlamKernels(params); };
 #else
   backend.status = [] {
     return BackendStatus{"cuda", false, "not compiled in: configure with nvcc on PATH (SLAMPERF_WITH_CUDA)"};
@@ -60,6 +70,7 @@ void registerCudaBackend(BackendRegistry& registry) {
   registry.add(std::move(backend));
   registry.add(std::move(kfusion));
   registry.add(std::move(dnaslam));
+  registry.add(std::move(pfslam));
 }
 
 }  // namespace slamperf

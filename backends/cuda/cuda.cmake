@@ -6,7 +6,8 @@
 # The kernels are compiled twice from one source per set (cuda/kernels.cuh for KinectFusion,
 # cuda/dnaslam_kernels.cuh for DNA-SLAM): *_exact.cu with -fmad=false (every multiply and add
 # rounded as written, as the CPU backends round when their compiler does not contract either) and
-# *_fused.cu with nvcc's default FMA contraction.
+# *_fused.cu with nvcc's default FMA contraction. The particle filter's (cuda/pfslam_kernels.cuh)
+# only exact: its motion and weight must give cpp's bits.
 # The backend uses the exact ones unless asked for the fused ones (cuda::Options, or the run
 # parameter cuda.fmad where the registry declares it); the benchmarks measure both.
 add_library(slamperf_backend_cuda STATIC
@@ -15,16 +16,19 @@ add_library(slamperf_backend_cuda STATIC
   cuda/dnaslam_tracker.cpp
   cuda/icp.cpp
   cuda/kfusion.cpp
+  cuda/pfslam.cpp
   cuda/runtime.cpp
   cuda/kernels_exact.cu
   cuda/kernels_fused.cu
   cuda/dnaslam_kernels_exact.cu
-  cuda/dnaslam_kernels_fused.cu)
-set_source_files_properties(cuda/kernels_exact.cu cuda/dnaslam_kernels_exact.cu PROPERTIES COMPILE_OPTIONS "-fmad=false")
+  cuda/dnaslam_kernels_fused.cu
+  cuda/pfslam_kernels_exact.cu)
+set_source_files_properties(cuda/kernels_exact.cu cuda/dnaslam_kernels_exact.cu cuda/pfslam_kernels_exact.cu
+                            PROPERTIES COMPILE_OPTIONS "-fmad=false")
 target_include_directories(slamperf_backend_cuda PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(slamperf_backend_cuda PUBLIC slamperf_kernels CUDA::cudart)
-# Consumers (tests, benchmarks) see SLAMPERF_HAVE_CUDA and may include cuda/kfusion.h, cuda/icp.h and
-# cuda/dnaslam.h.
+# Consumers (tests, benchmarks) see SLAMPERF_HAVE_CUDA and may include cuda/kfusion.h, cuda/icp.h,
+# cuda/dnaslam.h and cuda/pfslam.h.
 string(REPLACE ";" "," SLAMPERF_CUDA_ARCHITECTURES_TEXT "${CMAKE_CUDA_ARCHITECTURES}")
 target_compile_definitions(slamperf_backend_cuda
   PUBLIC SLAMPERF_HAVE_CUDA=1

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <utility>
 
 #include "cuda/kfusion.h"
 
@@ -80,6 +81,13 @@ void CudaBuffer::read(void* dst) const {
   context_->makeCurrent();
   rt::copyToHost(dst, memory_.get(), bytes(), context_->stream(), "Buffer::read");
   rt::synchronize(context_->stream(), "Buffer::read");
+}
+
+void CudaBuffer::swapMemory(DeviceMemory& other) {
+  if (other.bytes() != memory_.bytes())
+    throw Error(fmt::format("cuda backend: swapping a buffer of {} bytes with memory of {}", memory_.bytes(),
+                            other.bytes()));
+  std::swap(memory_, other);
 }
 
 void* deviceAddress(const Buffer& buffer) {

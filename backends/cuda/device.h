@@ -72,6 +72,11 @@ class CudaBuffer final : public Buffer {
   void write(const void* src) override;
   void read(void* dst) const override;
   void* data() const { return memory_.get(); }
+  // Exchanges this buffer's device memory with `other`, of the same size (an Error otherwise): a
+  // kernel that writes a whole new copy of a buffer into scratch (pfslam's resample gathers the
+  // particles) makes it the buffer's without copying it back. The buffer's device address changes:
+  // take it afresh (devicePointer) after a call that may swap.
+  void swapMemory(DeviceMemory& other);
 
  private:
   std::shared_ptr<const Context> context_;

@@ -1,6 +1,6 @@
 // What the launch functions of a kernel set's table (cuda/launch.h for KinectFusion) share: the
 // stream as CUDA's type, the launch's error as the int the table returns, and the launch of a
-// kernel with a thread per pixel of an image.
+// kernel with a thread per pixel of an image or per element of a count.
 #pragma once
 
 #include <cuda_runtime.h>
@@ -36,6 +36,15 @@ template <class... Params, class... Args>
 int launchOverImage(rt::Stream s, uint2 size, dim3 block, void (*kernel)(Params...), Args&&... args) {
   if (isEmpty(size)) return 0;
   kernel<<<gridFor(size, block), block, 0, stream(s)>>>(std::forward<Args>(args)...);
+  return launched();
+}
+
+// Launches kernel(args...) on `s` with a thread per element of `count`, in blocks of `threads`;
+// nothing for none. Returns launched().
+template <class... Params, class... Args>
+int launchOverCount(rt::Stream s, unsigned count, unsigned threads, void (*kernel)(Params...), Args&&... args) {
+  if (count == 0) return 0;
+  kernel<<<(count + threads - 1) / threads, threads, 0, stream(s)>>>(std::forward<Args>(args)...);
   return launched();
 }
 

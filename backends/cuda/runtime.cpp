@@ -116,6 +116,10 @@ void destroyStream(Stream s) noexcept {
 
 void synchronize(Stream s, const std::string& what) { RT_CHECK(cudaStreamSynchronize(stream(s)), what); }
 
+void synchronizeQuietly(Stream s) noexcept {
+  if (s) RT_WARN(cudaStreamSynchronize(stream(s)));
+}
+
 void synchronizeDevice(const std::string& what) { RT_CHECK(cudaDeviceSynchronize(), what); }
 
 void* deviceMalloc(size_t bytes, const std::string& what) {
@@ -164,6 +168,62 @@ void copyOnDevice(void* dst, const void* src, size_t bytes, Stream s, const std:
 
 void fillBytes(void* dst, int value, size_t bytes, Stream s, const std::string& what) {
   RT_CHECK(cudaMemsetAsync(dst, value, bytes, stream(s)), what);
+}
+
+void copy2DToDevice(void* dst, size_t dstPitch, const void* src, size_t srcPitch, size_t rowBytes, size_t rows,
+                    Stream s, const std::string& what) {
+  RT_CHECK(cudaMemcpy2DAsync(dst, dstPitch, src, srcPitch, rowBytes, rows, cudaMemcpyHostToDevice, stream(s)), what);
+}
+
+bool registerHost(void* p, size_t bytes) noexcept {
+  if (cudaHostRegister(p, bytes, cudaHostRegisterPortable) == cudaSuccess) return true;
+  cudaGetLastError();  // not sticky: the copies go from pageable memory instead
+  return false;
+}
+
+void unregisterHost(void* p) noexcept {
+  if (p) RT_WARN(cudaHostUnregister(p));
+}
+
+Array createFloatArray(size_t width, size_t height, const std::string& what) {
+  cudaArray_t a = nullptr;
+  const cudaChannelFormatDesc format = cudaCreateChannelDesc(32, 0, 0, 0, cudaChannelFormatKindFloat);
+  const cudaError_t e = cudaMallocArray(&a, &format, width, height);
+  if (e != cudaSuccess) {
+    cudaGetLastError();
+    fail(e, ("cudaMallocArray of " + std::to_string(width) + " x " + std::to_string(height) + " floats").c_str(),
+         what);
+  }
+  return a;
+}
+
+void destroyArray(Array a) noexcept {
+  if (a) RT_WARN(cudaFreeArray(static_cast<cudaArray_t>(a)));
+}
+
+Texture createPointTexture(Array a, const std::string& what) {
+  cudaResourceDesc resource{};
+  resource.resType = cudaResourceTypeArray;
+  resource.res.array.array = static_cast<cudaArray_t>(a);
+  cudaTextureDesc texture{};
+  texture.addressMode[0] = texture.addressMode[1] = cudaAddressModeClamp;
+  texture.filterMode = cudaFilterModePoint;
+  texture.readMode = cudaReadModeElementType;
+  texture.normalizedCoords = 0;
+  cudaTextureObject_t t = 0;
+  RT_CHECK(cudaCreateTextureObject(&t, &resource, &texture, nullptr), what);
+  return t;
+}
+
+void destroyTexture(Texture t) noexcept {
+  if (t) RT_WARN(cudaDestroyTextureObject(cudaTextureObject_t(t)));
+}
+
+void copy2DToArray(Array a, size_t x, size_t y, const void* src, size_t srcPitch, size_t columns, size_t rows,
+                   Stream s, const std::string& what) {
+  RT_CHECK(cudaMemcpy2DToArrayAsync(static_cast<cudaArray_t>(a), x * sizeof(float), y, src, srcPitch,
+                                    columns * sizeof(float), rows, cudaMemcpyHostToDevice, stream(s)),
+           what);
 }
 
 Event createEvent(bool timing, const std::string& what) {

@@ -17,6 +17,8 @@ using Stream = void*;     // cudaStream_t
 using Event = void*;      // cudaEvent_t
 using Graph = void*;      // cudaGraph_t
 using GraphExec = void*;  // cudaGraphExec_t
+using Array = void*;      // cudaArray_t
+using Texture = unsigned long long;  // cudaTextureObject_t (0: none)
 
 struct DeviceProperties {
   std::string name;
@@ -40,6 +42,7 @@ bool tryUseDevice(int device) noexcept;  // for destructors
 Stream createStream();  // non-blocking: nothing else in the process orders against it
 void destroyStream(Stream stream) noexcept;
 void synchronize(Stream stream, const std::string& what);
+void synchronizeQuietly(Stream stream) noexcept;  // for destructors: a failure is a warning
 void synchronizeDevice(const std::string& what);
 
 void* deviceMalloc(size_t bytes, const std::string& what);
@@ -50,6 +53,27 @@ void copyToDevice(void* dst, const void* src, size_t bytes, Stream stream, const
 void copyToHost(void* dst, const void* src, size_t bytes, Stream stream, const std::string& what);
 void copyOnDevice(void* dst, const void* src, size_t bytes, Stream stream, const std::string& what);
 void fillBytes(void* dst, int value, size_t bytes, Stream stream, const std::string& what);
+// `rows` rows of `rowBytes` from host memory of pitch srcPitch to device memory of pitch dstPitch
+// (cudaMemcpy2DAsync).
+void copy2DToDevice(void* dst, size_t dstPitch, const void* src, size_t srcPitch, size_t rowBytes, size_t rows,
+                    Stream stream, const std::string& what);
+
+// Page-locks existing host memory for every device (cudaHostRegister, portable), so that copies
+// from it are one DMA and asynchronous; false (and nothing registered) where the system refuses.
+bool registerHost(void* pointer, size_t bytes) noexcept;
+void unregisterHost(void* pointer) noexcept;
+
+// A width x height array of floats (cudaMallocArray) and a texture object over it that reads one
+// element at unnormalised coordinates, without filtering (point sampling, clamped at the edges):
+// tex2D at (x + 0.5, y + 0.5) returns element (x, y) exactly.
+Array createFloatArray(size_t width, size_t height, const std::string& what);
+void destroyArray(Array array) noexcept;
+Texture createPointTexture(Array array, const std::string& what);
+void destroyTexture(Texture texture) noexcept;
+// `rows` rows of `columns` floats from host memory of pitch srcPitch (bytes) into the array at
+// column x, row y (cudaMemcpy2DToArrayAsync).
+void copy2DToArray(Array array, size_t x, size_t y, const void* src, size_t srcPitch, size_t columns, size_t rows,
+                   Stream stream, const std::string& what);
 
 Event createEvent(bool timing, const std::string& what);
 void destroyEvent(Event event) noexcept;

@@ -21,6 +21,8 @@
 // the score map over the changed box grown by that much, and returns that box.
 #pragma once
 
+#include <cstddef>
+#include <memory>
 #include <vector>
 
 #include "pfslam/math.h"
@@ -45,12 +47,29 @@ struct CellBox {
   bool empty() const { return x0 >= x1 || y0 >= y1; }
 };
 
+// A device backend's hold on a host map's score memory: the CUDA backend page-locks it once
+// (cudaHostRegister) so that regionUpload copies straight from it, and `release` undoes that. The
+// hold goes with the map, before its memory is freed (a registration that outlived its memory
+// would let a later allocation at the same address be copied from the old pages); a copy of the
+// map starts without one (its memory is its own), a moved map keeps it.
+struct HostPin {
+  std::shared_ptr<void> release;     // runs the backend's release when the last holder goes
+  const void* pointer = nullptr;     // the memory held (score.data() when it was taken)
+  size_t bytes = 0;
+  HostPin() = default;
+  HostPin(const HostPin&) {}
+  HostPin& operator=(const HostPin&) { return *this; }
+  HostPin(HostPin&&) noexcept = default;  // the memory moves with the map's vector
+  HostPin& operator=(HostPin&&) noexcept = default;
+};
+
 // The host's map: log odds per cell and the score map derived from them (above), W x H
 // cells of PfGrid, row-major, cell (0, 0) at the grid's origin.
 struct HostMap {
   PfGrid grid;
   std::vector<float> logOdds;
   std::vector<float> score;
+  mutable HostPin scorePin;  // last: released before `score` is freed
 };
 
 // A cycle's beams, as endpoints in the laser frame (m): those that hit something at their range

@@ -1,0 +1,456 @@
+// The particle filter on the CUDA backend against math.h's per-particle functions looped on the host
+// (what the cpp backend runs) and against the cpp backend itself, on seeded random inputs: motion,
+// weight (both cuda.map_read modes) and resample give the same bits; estimate's double sums are
+// within a stated tolerance, and the same bits on a rerun; regionUpload copies the box it is given
+// (and all of a fresh copy), so that weight then scores the host map's cells; weight without a map
+// on the device, or with a grid of another size, is an error; a host map freed and another made in
+// its memory is copied from afresh. Without a CUDA device every test that needs one skips, saying
+// why ("no CUDA device: ...").
+#include <gtest/gtest.h>
+
+#ifdef SLAMPERF_HAVE_CUDA
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <iterator>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/error.h"
+#include "cuda/kfusion.h"
+#include "cuda/pfslam.h"
+#include "device_skips.h"
+#include "pfslam/kernels.h"
+#include "pfslam/map.h"
+#include "pfslam/math.h"
+#include "registry.h"
+#include "testing/compare.h"
+#include "testing/device_buffers.h"
+#include "testing/fixtures.h"
+#include "testing/random.h"
+
+namespace slamperf::pfslam {
+namespace {
+
+using cuda::PfMapRead;
+using testkit::Rng;
+using testkit::uniform;
+using testkit::uniformInt;
+
+const char* nameOf(PfMapRead r) { return cuda::kPfMapReadNames[int(r)]; }
+
+std::unique_ptr<Kernels> cudaKernels(PfMapRead read = cuda::PfSlamOptions{}.mapRead) {
+  return cuda::makePfSlamKernels(cuda::PfSlamOptions{"", read});
+}
+
+::testing::AssertionResult sameBits(const std::vector<float>& expected, const std::vector<float>& actual,
+                                    const std::string& reference = "host") {
+  return testkit::sameBits(expected, actual, 0, "cuda", false, 0, reference);
+}
+
+// ---- parameters (no device needed) -------------------------------------------------------------------
+
+// The registry declares cuda.map_read without CUDA's headers, so it restates the choices: they must
+// be the enum's, in order, with PfSlamOptions' default as the default.
+TEST(PfSlamCudaParams, MapReadChoicesAreTheEnumsWithTheOptionsDefault) {
+  const ParamSet params(backendParamSpecs("pfslam"));
+  const auto spec = std::find_if(params.specs().begin(), params.specs().end(),
+                                 [](const ParamSpec& s) { return s.name == "cuda.map_read"; });
+  ASSERT_NE(spec, params.specs().end());
+  EXPECT_EQ(spec->choices, std::vector<std::string>(std::begin(cuda::kPfMapReadNames), std::end(cuda::kPfMapReadNames)));
+  EXPECT_EQ(params.choice("cuda.map_read"), nameOf(cuda::PfSlamOptions{}.mapRead));
+}
+
+// The kernels exist exact only: asking for FMA contraction is an error, before any device is looked for.
+TEST(PfSlamCudaParams, FusedMultiplyAddIsRefused) {
+  ParamSet params(backendParamSpecs("pfslam"));
+  params.set("cuda.fmad", "true", "test");
+  try {
+    cuda::makePfSlamKernels(params);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cuda.fmad"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PfSlamCudaParams, WithoutADeviceTheRegistrySaysWhy) {
+  const BackendStatus s = cuda::status();
+  if (s.available) GTEST_SKIP() << "there is a CUDA device: " << s.detail;
+  std::string why;
+  EXPECT_FALSE(canRun("pfslam", "cuda", &why));
+  EXPECT_NE(why.find("no CUDA device"), std::string::npos) << why;
+}
+
+// ---- inputs ----------------------------------------------------------------------------------------------
+
+// A grid whose origin and resolution are not round, of w x h cells.
+PfGrid randomGrid(Rng& rng, int w, int h) {
+  return {float(uniform(rng, -6, -4)), float(uniform(rng, -5, -3)), float(uniform(rng, 0.04, 0.06)), w, h,
+          float(uniform(rng, -3, -1))};
+}
+
+// Scores of every kind a model makes: 0 and a gain (count), negative log likelihoods.
+std::vector<float> randomScores(Rng& rng, size_t cells) {
+  std::vector<float> s(cells);
+  for (float& v : s) v = testkit::chance(rng, 0.3) ? float(uniform(rng, -4, 1)) : testkit::chance(rng, 0.5) ? 1.0f : 0.0f;
+  return s;
+}
+
+HostMap randomMap(Rng& rng, int w, int h) {
+  HostMap map;
+  map.grid = randomGrid(rng, w, h);
+  map.logOdds.assign(size_t(w) * size_t(h), 0.0f);
+  map.score = randomScores(rng, map.logOdds.size());
+  return map;
+}
+
+// n particles over the grid and a margin around it (so that some beams end outside), yaw anywhere
+// in [-pi, pi) and at its ends.
+std::vector<float> randomParticles(Rng& rng, const PfGrid& g, int n) {
+  std::vector<float> p(3 * size_t(n));
+  const double w = g.width * g.resolution, h = g.height * g.resolution;
+  for (int i = 0; i < n; ++i) {
+    p[size_t(i)] = float(g.originX + uniform(rng, -0.1 * w, 1.1 * w));
+    p[size_t(n) + size_t(i)] = float(g.originY + uniform(rng, -0.1 * h, 1.1 * h));
+    p[2 * size_t(n) + size_t(i)] = float(uniform(rng, -PF_PI, PF_PI));
+  }
+  if (n > 2) p[2 * size_t(n)] = -PF_PI, p[2 * size_t(n) + 1] = 3.14159f;
+  return p;
+}
+
+// Endpoints up to 8 m away in any direction.
+std::vector<float2> randomBeams(Rng& rng, int count) {
+  std::vector<float2> b(static_cast<size_t>(count));
+  for (float2& e : b) {
+    const double a = uniform(rng, -M_PI, M_PI), r = uniform(rng, 0.1, 8);
+    e = {float(r * std::cos(a)), float(r * std::sin(a))};
+  }
+  return b;
+}
+
+std::vector<float> randomLogWeights(Rng& rng, int n) {
+  std::vector<float> w(static_cast<size_t>(n));
+  for (float& v : w) v = float(uniform(rng, -30, 0));
+  return w;
+}
+
+// ---- the reference: math.h's functions looped on the host, as the cpp backend loops them --------------
+
+std::vector<float> referenceMotion(std::vector<float> p, const PfMotion& m, PhiloxKey key, unsigned cycle) {
+  const int n = int(p.size() / 3);
+  for (int i = 0; i < n; ++i) pf_storeParticle(p.data(), n, i, pf_moveParticle(pf_loadParticle(p.data(), n, i), m, key, unsigned(i), cycle));
+  return p;
+}
+
+std::vector<float> referenceWeight(std::vector<float> logWeight, const std::vector<float>& p,
+                                   const std::vector<float2>& beams, const std::vector<float>& score, const PfGrid& g) {
+  const int n = int(logWeight.size());
+  for (int i = 0; i < n; ++i)
+    logWeight[size_t(i)] += pf_scanScore(pf_loadParticle(p.data(), n, i), beams.data(), int(beams.size()), score.data(), g);
+  return logWeight;
+}
+
+// The estimate's sums in long double, in order, and the sums of their terms' magnitudes.
+struct ReferenceSums {
+  std::array<double, 5> sums, magnitude;
+};
+ReferenceSums referenceEstimate(const std::vector<float>& p, const std::vector<float>& logWeight) {
+  const int n = int(logWeight.size());
+  long double s[5] = {}, m[5] = {};
+  for (int i = 0; i < n; ++i) {
+    const PfPose q = pf_loadParticle(p.data(), n, i);
+    const double w = std::exp(double(logWeight[size_t(i)]));
+    const float2 cs = pf_sincos(q.yaw);
+    const double t[5] = {w, w * q.x, w * q.y, w * cs.x, w * cs.y};
+    for (int k = 0; k < 5; ++k) s[k] += t[k], m[k] += std::fabs(t[k]);
+  }
+  ReferenceSums r;
+  for (int k = 0; k < 5; ++k) r.sums[size_t(k)] = double(s[k]), r.magnitude[size_t(k)] = double(m[k]);
+  return r;
+}
+
+// ---- the filter's buffers on a backend ----------------------------------------------------------------
+
+struct Buffers {
+  DeviceImage<float> particles, logWeight;
+  DeviceImage<float2> beams;
+};
+
+Buffers upload(Kernels& k, const std::vector<float>& particles, const std::vector<float>& logWeight,
+               const std::vector<float2>& beams) {
+  const int n = int(logWeight.size());
+  Buffers b;
+  b.particles = testkit::uploaded(k, particles, particlesSize(n));
+  b.logWeight = testkit::uploaded(k, logWeight, {unsigned(n), 1});
+  b.beams = DeviceImage<float2>(k.device(), {unsigned(std::max<size_t>(beams.size(), 1)), 1});
+  k.upload(b.beams, beams.data(), int(beams.size()));
+  return b;
+}
+
+std::vector<float> downloadWeights(Kernels& k, const DeviceImage<float>& logWeight) {
+  std::vector<float> w(logWeight.count());
+  k.download(w.data(), logWeight);
+  return w;
+}
+
+const CellBox wholeOf(const HostMap& map) { return {0, 0, map.grid.width, map.grid.height}; }
+
+class PfSlamCuda : public testkit::SeededTest {};
+
+// 1, 255, 4097: fewer than a block, one short of one, one past sixteen.
+constexpr int kCounts[] = {1, 255, 4097};
+
+// ---- motion, weight, resample: the reference's bits -------------------------------------------------------
+
+TEST_F(PfSlamCuda, MotionGivesTheReferencesBits) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels();
+  const PfGrid g = randomGrid(rng_, 50, 40);
+  for (const int n : kCounts) {
+    SCOPED_TRACE(fmt::format("{} particles", n));
+    std::vector<float> expected = randomParticles(rng_, g, n);
+    Buffers b = upload(*k, expected, std::vector<float>(size_t(n), 0.0f), {});
+    const PhiloxKey key{{unsigned(rng_()), unsigned(rng_())}};
+    // Three cycles, one of them a turn of more than pi (the yaw wraps) and one with no noise.
+    const PfMotion motions[] = {{0.1f, -0.02f, 0.05f, 0.02f, 0.01f}, {-0.3f, 0.2f, 3.5f, 0.05f, 0.3f}, {0.2f, 0, 0, 0, 0}};
+    for (unsigned cycle = 0; cycle < 3; ++cycle) {
+      k->motion(b.particles, motions[cycle], key, cycle + 7);
+      expected = referenceMotion(expected, motions[cycle], key, cycle + 7);
+      EXPECT_TRUE(sameBits(expected, b.particles.download())) << "cycle " << cycle;
+    }
+  }
+}
+
+class PfSlamCudaMapRead : public testkit::Seeded<::testing::TestWithParam<PfMapRead>> {};
+
+// 180 beams (the issue's) and 1 and 0; a grid of 333 x 211 cells (no multiple of anything), with
+// particles about it and beams that end outside.
+TEST_P(PfSlamCudaMapRead, WeightGivesTheReferencesBits) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels(GetParam());
+  const HostMap map = randomMap(rng_, 333, 211);
+  k->regionUpload(map, wholeOf(map));
+  for (const int n : kCounts)
+    for (const int beams : {180, 1, 0}) {
+      SCOPED_TRACE(fmt::format("{} particles, {} beams, map read {}", n, beams, nameOf(GetParam())));
+      const std::vector<float> particles = randomParticles(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
+      const std::vector<float2> scan = randomBeams(rng_, beams);
+      Buffers b = upload(*k, particles, logWeight, scan);
+      k->weight(b.logWeight, b.particles, b.beams, beams, map.grid);
+      const std::vector<float> expected = referenceWeight(logWeight, particles, scan, map.score, map.grid);
+      EXPECT_TRUE(sameBits(expected, downloadWeights(*k, b.logWeight)));
+      if (beams == 180 && n > 1) {
+        EXPECT_NE(expected, logWeight) << "the scans should score something";
+      }
+    }
+}
+
+// regionUpload copies the box it is given and nothing else: cells changed on the host inside the box
+// score their new values, cells changed outside it their old ones (the device's copy), until an
+// upload of the whole map.
+TEST_P(PfSlamCudaMapRead, RegionUploadCopiesItsBoxThenWeightReadsIt) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels(GetParam());
+  HostMap map = randomMap(rng_, 160, 120);
+  k->regionUpload(map, {10, 10, 20, 20});  // a fresh copy takes the whole map, whatever the box
+  const int n = 4097;
+  const std::vector<float> particles = randomParticles(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
+  const std::vector<float2> scan = randomBeams(rng_, 180);
+  const auto scored = [&](const std::vector<float>& score) { return referenceWeight(logWeight, particles, scan, score, map.grid); };
+  const auto weighed = [&] {
+    Buffers b = upload(*k, particles, logWeight, scan);
+    k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), map.grid);
+    return downloadWeights(*k, b.logWeight);
+  };
+  EXPECT_TRUE(sameBits(scored(map.score), weighed())) << "the fresh copy";
+
+  const std::vector<float> before = map.score;
+  const std::vector<float> changed = randomScores(rng_, map.score.size());
+  const CellBox box{uniformInt(rng_, 0, 40), uniformInt(rng_, 0, 30), uniformInt(rng_, 90, 160), uniformInt(rng_, 60, 120)};
+  SCOPED_TRACE(fmt::format("box [{}, {}) x [{}, {}), map read {}", box.x0, box.x1, box.y0, box.y1, nameOf(GetParam())));
+  map.score = changed;  // every cell, inside the box and out (the same memory: the vector keeps its size)
+  std::vector<float> device = before;  // what the device's copy should hold after the box's upload
+  for (int y = box.y0; y < box.y1; ++y)
+    for (int x = box.x0; x < box.x1; ++x) device[size_t(x) + size_t(map.grid.width) * y] = changed[size_t(x) + size_t(map.grid.width) * y];
+  k->regionUpload(map, box);
+  const std::vector<float> boxOnly = weighed();
+  EXPECT_TRUE(sameBits(scored(device), boxOnly)) << "after the box";
+  EXPECT_FALSE(sameBits(scored(changed), boxOnly)) << "the cells outside the box should still be the old ones";
+
+  k->regionUpload(map, {5, 5, 5, 9});  // empty: nothing
+  EXPECT_TRUE(sameBits(scored(device), weighed())) << "after an empty box";
+  k->regionUpload(map, wholeOf(map));
+  EXPECT_TRUE(sameBits(scored(changed), weighed())) << "after the whole map";
+}
+
+// The host map's memory is page-locked once and the hold goes with the map: a map freed and another
+// allocated (likely at the same address) is copied from its own pages, and copies of a map hold their
+// own. A map of another size gets a fresh device copy.
+TEST_P(PfSlamCudaMapRead, EachHostMapIsCopiedFromItsOwnMemory) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels(GetParam());
+  const int n = 1000;
+  const std::vector<float2> scan = randomBeams(rng_, 180);
+  for (const int w : {400, 400, 401}) {  // 400 x 300 x 4 bytes: large enough for its own mmap
+    SCOPED_TRACE(fmt::format("a map {} cells wide", w));
+    HostMap map = randomMap(rng_, w, 300);
+    map.grid = PfGrid{-8, -6, 0.05f, w, 300, -1};
+    const HostMap copy = map;
+    for (const HostMap* m : {static_cast<const HostMap*>(&map), &copy}) {
+      k->regionUpload(*m, wholeOf(*m));
+      const std::vector<float> particles = randomParticles(rng_, m->grid, n), logWeight = randomLogWeights(rng_, n);
+      Buffers b = upload(*k, particles, logWeight, scan);
+      k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), m->grid);
+      EXPECT_TRUE(sameBits(referenceWeight(logWeight, particles, scan, m->score, m->grid), downloadWeights(*k, b.logWeight)));
+    }
+  }
+}
+
+TEST_P(PfSlamCudaMapRead, WeightNeedsTheGridsMapOnTheDevice) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels(GetParam());
+  const HostMap map = randomMap(rng_, 64, 48);
+  const int n = 10;
+  Buffers b = upload(*k, randomParticles(rng_, map.grid, n), randomLogWeights(rng_, n), randomBeams(rng_, 5));
+  const auto expectError = [&](const PfGrid& g, const char* says) {
+    try {
+      k->weight(b.logWeight, b.particles, b.beams, 5, g);
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("weight"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  expectError(map.grid, "regionUpload");
+  k->regionUpload(map, wholeOf(map));
+  PfGrid other = map.grid;
+  other.width = 65;
+  expectError(other, "64 x 48");
+  k->weight(b.logWeight, b.particles, b.beams, 5, map.grid);  // the map's own grid
+}
+
+INSTANTIATE_TEST_SUITE_P(MapRead, PfSlamCudaMapRead, ::testing::Values(PfMapRead::texture, PfMapRead::global),
+                         [](const auto& info) { return std::string(nameOf(info.param)); });
+
+// Resampling with ancestors gathers the particles (the buffer's memory swapped with the backend's
+// scratch: repeated, it must keep giving the right particles) and zeroes the log weights; without,
+// it lowers them by the shift.
+TEST_F(PfSlamCuda, ResampleGathersOrShiftsAsTheReference) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels();
+  const PfGrid g = randomGrid(rng_, 50, 40);
+  for (const int n : kCounts) {
+    SCOPED_TRACE(fmt::format("{} particles", n));
+    std::vector<float> particles = randomParticles(rng_, g, n), logWeight = randomLogWeights(rng_, n);
+    Buffers b = upload(*k, particles, logWeight, {});
+    for (int round = 0; round < 3; ++round) {
+      std::vector<int> ancestors(static_cast<size_t>(n));
+      for (int& a : ancestors) a = uniformInt(rng_, 0, n - 1);
+      std::sort(ancestors.begin(), ancestors.end());
+      k->resample(b.particles, b.logWeight, &ancestors, 0.0f);
+      std::vector<float> gathered(particles.size());
+      for (int i = 0; i < n; ++i) pf_storeParticle(gathered.data(), n, i, pf_loadParticle(particles.data(), n, ancestors[size_t(i)]));
+      particles = gathered;
+      EXPECT_TRUE(sameBits(particles, b.particles.download())) << "round " << round;
+      EXPECT_TRUE(sameBits(std::vector<float>(size_t(n), 0.0f), downloadWeights(*k, b.logWeight))) << "round " << round;
+    }
+    logWeight = randomLogWeights(rng_, n);
+    b.logWeight.upload(logWeight.data());
+    const float shift = *std::max_element(logWeight.begin(), logWeight.end());
+    k->resample(b.particles, b.logWeight, nullptr, shift);
+    for (float& w : logWeight) w -= shift;
+    EXPECT_TRUE(sameBits(logWeight, downloadWeights(*k, b.logWeight)));
+    EXPECT_TRUE(sameBits(particles, b.particles.download())) << "a shift leaves the particles";
+  }
+}
+
+// ---- estimate: within tolerance ---------------------------------------------------------------------------
+//
+// The device adds the same double terms (w = exp(logWeight), in double; cos and sin from pf_sincos)
+// in its own order: per thread a grid stride, then trees (a warp's shuffles, the block's warps, the
+// blocks in order). A double sum of L terms in any order lies within about L eps sum|t| of the exact
+// one (eps = 1.1e-16); CUDA's exp is within 1 ulp of the correctly rounded one, as glibc's is. With
+// at most 1e6 particles that is 1e-10 of sum|t| at worst: the stated tolerance is 1e-9 of sum|t|
+// (relative to sum|t|, not to the sum, because the x, y, cos and sin sums may cancel). The same n
+// gives the same launch shape and so the same bits on a rerun.
+constexpr double kEstimateTolerance = 1e-9;
+
+TEST_F(PfSlamCuda, EstimateIsWithinToleranceOfTheSumsAndRepeats) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  const auto k = cudaKernels();
+  const PfGrid g = randomGrid(rng_, 50, 40);
+  for (const int n : {1, 255, 4097, 1000000}) {
+    SCOPED_TRACE(fmt::format("{} particles", n));
+    const std::vector<float> particles = randomParticles(rng_, g, n), logWeight = randomLogWeights(rng_, n);
+    Buffers b = upload(*k, particles, logWeight, {});
+    const EstimateSums first = k->estimate(b.particles, b.logWeight), second = k->estimate(b.particles, b.logWeight);
+    const ReferenceSums expected = referenceEstimate(particles, logWeight);
+    for (size_t s = 0; s < first.size(); ++s)
+      EXPECT_NEAR(first[s], expected.sums[s], kEstimateTolerance * expected.magnitude[s]) << "sum " << s;
+    EXPECT_EQ(std::memcmp(first.data(), second.data(), sizeof first), 0) << "a rerun";
+  }
+}
+
+// ---- against the cpp backend ---------------------------------------------------------------------------
+
+// One cycle's steps on cpp and on cuda from the same inputs: motion, upload, weight, download,
+// resample (both ways), estimate, after regionUpload of a box.
+TEST_P(PfSlamCudaMapRead, OneCycleOfStepsGivesCppsResults) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  std::string why;
+  if (!canRun("pfslam", "cpp", &why)) GTEST_SKIP() << why;
+  ParamSet params(backendParamSpecs("pfslam"));
+  const auto cpp = makeKernels<Kernels>("pfslam", "cpp", params);
+  params.set("cuda.map_read", nameOf(GetParam()), "test");
+  const auto cuda = makeKernels<Kernels>("pfslam", "cuda", params);
+  HostMap map = randomMap(rng_, 257, 190);
+  const int n = 10000;
+  const std::vector<float> particles = randomParticles(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
+  const std::vector<float2> scan = randomBeams(rng_, 180);
+  Buffers on[2];
+  Kernels* k[2] = {cpp.get(), cuda.get()};
+  for (int b = 0; b < 2; ++b) {
+    k[b]->regionUpload(map, wholeOf(map));
+    on[b] = upload(*k[b], particles, logWeight, scan);
+  }
+  const std::vector<float> changed = randomScores(rng_, map.score.size());
+  std::copy(changed.begin(), changed.end(), map.score.begin());
+  const CellBox box{30, 40, 200, 150};
+  const PhiloxKey key{{unsigned(rng_()), 0u}};
+  std::vector<float> weights[2];
+  EstimateSums sums[2];
+  for (int b = 0; b < 2; ++b) {
+    k[b]->regionUpload(map, box);
+    k[b]->motion(on[b].particles, {0.1f, 0.02f, -0.04f, 0.03f, 0.02f}, key, 3);
+    k[b]->weight(on[b].logWeight, on[b].particles, on[b].beams, int(scan.size()), map.grid);
+    weights[b] = downloadWeights(*k[b], on[b].logWeight);
+  }
+  EXPECT_TRUE(sameBits(on[0].particles.download(), on[1].particles.download(), "cpp")) << "motion";
+  EXPECT_TRUE(sameBits(weights[0], weights[1], "cpp")) << "weight";
+  const float shift = *std::max_element(weights[0].begin(), weights[0].end());
+  for (int b = 0; b < 2; ++b) {
+    k[b]->resample(on[b].particles, on[b].logWeight, nullptr, shift);
+    sums[b] = k[b]->estimate(on[b].particles, on[b].logWeight);
+  }
+  EXPECT_TRUE(sameBits(downloadWeights(*cpp, on[0].logWeight), downloadWeights(*cuda, on[1].logWeight), "cpp"))
+      << "resample (shift)";
+  const ReferenceSums magnitude = referenceEstimate(on[0].particles.download(), downloadWeights(*cpp, on[0].logWeight));
+  for (size_t s = 0; s < sums[0].size(); ++s)
+    EXPECT_NEAR(sums[1][s], sums[0][s], kEstimateTolerance * magnitude.magnitude[s]) << "estimate sum " << s;
+  std::vector<int> ancestors(static_cast<size_t>(n));
+  for (int& a : ancestors) a = uniformInt(rng_, 0, n - 1);
+  std::sort(ancestors.begin(), ancestors.end());
+  for (int b = 0; b < 2; ++b) k[b]->resample(on[b].particles, on[b].logWeight, &ancestors, 0.0f);
+  EXPECT_TRUE(sameBits(on[0].particles.download(), on[1].particles.download(), "cpp")) << "resample (gather)";
+  EXPECT_TRUE(sameBits(downloadWeights(*cpp, on[0].logWeight), downloadWeights(*cuda, on[1].logWeight), "cpp"));
+}
+
+}  // namespace
+}  // namespace slamperf::pfslam
+
+#endif  // SLAMPERF_HAVE_CUDA
