@@ -330,7 +330,7 @@ TEST_P(PfSlamCudaMapRead, WeightNeedsTheGridsMapOnTheDevice) {
   k->regionUpload(map, wholeOf(map));
   PfGrid other = map.grid;
   other.width = 65;
-  expectError(other, "64 x 48");
+  expectError(other, "64x48");
   k->weight(b.logWeight, b.particles, b.beams, 5, map.grid);  // the map's own grid
 }
 

@@ -19,7 +19,6 @@
 #include <cstring>
 #include <vector>
 
-#include "common/checks.h"
 #include "cuda/device.h"
 #include "cuda/kfusion.h"
 #include "cuda/pfslam_launch.h"
@@ -79,8 +78,6 @@ class DeviceScoreMap {
   DeviceScoreMap& operator=(const DeviceScoreMap&) = delete;
 
   bool holds(int width, int height) const { return width_ == width && height_ == height && width_ > 0; }
-  int width() const { return width_; }
-  int height() const { return height_; }
 
   // A copy of width x height cells (its contents undefined until written).
   void allocate(int width, int height) {
@@ -189,12 +186,6 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
 
   void runWeight(DeviceImage<float>& logWeight, const DeviceImage<float>& particles, const DeviceImage<float2>& beams,
                  int count, const PfGrid& grid) override {
-    requireArgument(map_.holds(grid.width, grid.height), "pfslam", "weight", "{} (backend cuda)",
-                    map_.width() == 0
-                        ? std::string("no score map on the device yet (regionUpload copies it there)")
-                        : fmt::format("the device's score map is {} x {} cells (the last regionUpload's), the grid "
-                                      "{} x {}",
-                                      map_.width(), map_.height(), grid.width, grid.height));
     launch("weight", table_.weight, devicePointer(logWeight), devicePointer(particles), this->count(particles),
            devicePointer(beams), count, grid, map_.source(), mapRead_ == PfMapRead::texture);
   }
@@ -249,18 +240,12 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
     return Kernels::runMapUpdate(map, laser, scan, model);
   }
 
-  // A fresh copy (the first call, or a grid of another size) takes the whole map, whatever the box.
+  // The interface sends the whole map when its size changes (the first call too): a new copy then.
   void runRegionUpload(const HostMap& map, const CellBox& box) override {
-    const int w = map.grid.width, h = map.grid.height;
     context_->makeCurrent();
-    CellBox copied = box;
-    if (!map_.holds(w, h)) {
-      map_.allocate(w, h);
-      copied = {0, 0, w, h};
-    }
-    if (copied.empty()) return;
+    if (!map_.holds(map.grid.width, map.grid.height)) map_.allocate(map.grid.width, map.grid.height);
     pin(map);
-    map_.copyBox(map.score.data(), copied);
+    map_.copyBox(map.score.data(), box);
     rt::record(mapCopied_, context_->stream(), "regionUpload");
     mapCopyPending_ = true;
   }

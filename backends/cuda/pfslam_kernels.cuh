@@ -76,14 +76,15 @@ __global__ void __launch_bounds__(kPfThreads) shiftKernel(float* logWeight, int 
 
 // ---- the estimate ----------------------------------------------------------------------------------
 
-// TODO(pf-core merge): math.h's per-particle terms of the estimate, once there.
+// A particle's terms of the estimate's sums, as the CPU backends take them (cpp/pfslam_host.h):
+// in double (which OpenCL C need not have, hence not in math.h), w = exp(logWeight).
 __device__ __forceinline__ void estimateTerms(PfPose p, float logWeight, double (&t)[kPfEstimateSums]) {
   const double w = exp(double(logWeight));
   const float2 cs = pf_sincos(p.yaw);
   t[0] = w, t[1] = w * double(p.x), t[2] = w * double(p.y), t[3] = w * double(cs.x), t[4] = w * double(cs.y);
 }
 
-// Each thread sums its grid stride of particles' terms in double (pf_estimateTerms), the block
+// Each thread sums its grid stride of particles' terms in double (estimateTerms), the block
 // folds them (warp shuffles, then the warps in order), the last block adds the blocks' sums in
 // block order: the same bits on every run of a given n.
 __global__ void __launch_bounds__(kPfThreads) estimateKernel(const float* particles, const float* logWeight, int n,

@@ -70,7 +70,7 @@ struct HostMap {
   PfGrid grid;
   std::vector<float> logOdds;
   std::vector<float> score;
-  mutable HostPin scorePin;  // last: released before `score` is freed
+  mutable HostPin scorePin{};  // last: released before `score` is freed
 };
 
 // A cycle's beams, as endpoints in the laser frame (m): those that hit something at their range
