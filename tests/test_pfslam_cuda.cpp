@@ -1,4 +1,5 @@
-// The particle filter on the CUDA backend against math.h's per-particle functions looped on the host
+// The particle filter on the CUDA backend: the kernel suite (pfslam_kernel_suite.h) for both
+// cuda.map_read modes, and, beyond it, against math.h's per-particle functions looped on the host
 // (what the cpp backend runs) and against the cpp backend itself, on seeded random inputs: motion,
 // weight (both cuda.map_read modes) and resample give the same bits; estimate's double sums are
 // within a stated tolerance, and the same bits on a rerun; regionUpload copies the box it is given
@@ -28,19 +29,18 @@
 #include "pfslam/kernels.h"
 #include "pfslam/map.h"
 #include "pfslam/math.h"
+#include "pfslam_kernel_suite.h"
 #include "registry.h"
 #include "testing/compare.h"
 #include "testing/device_buffers.h"
 #include "testing/fixtures.h"
-#include "testing/random.h"
+#include "testing/pfslam_inputs.h"
 
 namespace slamperf::pfslam {
 namespace {
 
+using namespace slamperf::pfslamtest;  // NOLINT: the generators are the tests' vocabulary
 using cuda::PfMapRead;
-using testkit::Rng;
-using testkit::uniform;
-using testkit::uniformInt;
 
 const char* nameOf(PfMapRead r) { return cuda::kPfMapReadNames[int(r)]; }
 
@@ -52,6 +52,11 @@ std::unique_ptr<Kernels> cudaKernels(PfMapRead read = cuda::PfSlamOptions{}.mapR
                                     const std::string& reference = "host") {
   return testkit::sameBits(expected, actual, 0, "cuda", false, 0, reference);
 }
+
+// ---- the kernel suite, for both reads of the score map ----------------------------------------------------
+
+INSTANTIATE_TEST_SUITE_P(Cuda, PfSlamKernels, ::testing::Values("cuda,cuda.map_read=texture", "cuda,cuda.map_read=global"),
+                         kernelSuiteName);
 
 // ---- parameters (no device needed) -------------------------------------------------------------------
 
@@ -88,55 +93,25 @@ TEST(PfSlamCudaParams, WithoutADeviceTheRegistrySaysWhy) {
 
 // ---- inputs ----------------------------------------------------------------------------------------------
 
-// A grid whose origin and resolution are not round, of w x h cells.
-PfGrid randomGrid(Rng& rng, int w, int h) {
+// A grid of w x h cells whose origin and resolution are not round.
+PfGrid gridOf(Rng& rng, int w, int h) {
   return {float(uniform(rng, -6, -4)), float(uniform(rng, -5, -3)), float(uniform(rng, 0.04, 0.06)), w, h,
           float(uniform(rng, -3, -1))};
 }
 
-// Scores of every kind a model makes: 0 and a gain (count), negative log likelihoods.
-std::vector<float> randomScores(Rng& rng, size_t cells) {
-  std::vector<float> s(cells);
-  for (float& v : s) v = testkit::chance(rng, 0.3) ? float(uniform(rng, -4, 1)) : testkit::chance(rng, 0.5) ? 1.0f : 0.0f;
-  return s;
-}
-
 HostMap randomMap(Rng& rng, int w, int h) {
   HostMap map;
-  map.grid = randomGrid(rng, w, h);
+  map.grid = gridOf(rng, w, h);
   map.logOdds.assign(size_t(w) * size_t(h), 0.0f);
-  map.score = randomScores(rng, map.logOdds.size());
+  map.score = randomScores(rng, map.grid);
   return map;
 }
 
-// n particles over the grid and a margin around it (so that some beams end outside), yaw anywhere
-// in [-pi, pi) and at its ends.
-std::vector<float> randomParticles(Rng& rng, const PfGrid& g, int n) {
-  std::vector<float> p(3 * size_t(n));
-  const double w = g.width * g.resolution, h = g.height * g.resolution;
-  for (int i = 0; i < n; ++i) {
-    p[size_t(i)] = float(g.originX + uniform(rng, -0.1 * w, 1.1 * w));
-    p[size_t(n) + size_t(i)] = float(g.originY + uniform(rng, -0.1 * h, 1.1 * h));
-    p[2 * size_t(n) + size_t(i)] = float(uniform(rng, -PF_PI, PF_PI));
-  }
+// randomParticles, with yaws at both ends of [-pi, pi) too.
+std::vector<float> particlesOver(Rng& rng, const PfGrid& g, int n) {
+  std::vector<float> p = randomParticles(rng, n, g);
   if (n > 2) p[2 * size_t(n)] = -PF_PI, p[2 * size_t(n) + 1] = 3.14159f;
   return p;
-}
-
-// Endpoints up to 8 m away in any direction.
-std::vector<float2> randomBeams(Rng& rng, int count) {
-  std::vector<float2> b(static_cast<size_t>(count));
-  for (float2& e : b) {
-    const double a = uniform(rng, -M_PI, M_PI), r = uniform(rng, 0.1, 8);
-    e = {float(r * std::cos(a)), float(r * std::sin(a))};
-  }
-  return b;
-}
-
-std::vector<float> randomLogWeights(Rng& rng, int n) {
-  std::vector<float> w(static_cast<size_t>(n));
-  for (float& v : w) v = float(uniform(rng, -30, 0));
-  return w;
 }
 
 // ---- the reference: math.h's functions looped on the host, as the cpp backend loops them --------------
@@ -210,10 +185,10 @@ constexpr int kCounts[] = {1, 255, 4097};
 TEST_F(PfSlamCuda, MotionGivesTheReferencesBits) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const PfGrid g = randomGrid(rng_, 50, 40);
+  const PfGrid g = gridOf(rng_, 50, 40);
   for (const int n : kCounts) {
     SCOPED_TRACE(fmt::format("{} particles", n));
-    std::vector<float> expected = randomParticles(rng_, g, n);
+    std::vector<float> expected = particlesOver(rng_, g, n);
     Buffers b = upload(*k, expected, std::vector<float>(size_t(n), 0.0f), {});
     const PhiloxKey key{{unsigned(rng_()), unsigned(rng_())}};
     // Three cycles, one of them a turn of more than pi (the yaw wraps) and one with no noise.
@@ -238,7 +213,7 @@ TEST_P(PfSlamCudaMapRead, WeightGivesTheReferencesBits) {
   for (const int n : kCounts)
     for (const int beams : {180, 1, 0}) {
       SCOPED_TRACE(fmt::format("{} particles, {} beams, map read {}", n, beams, nameOf(GetParam())));
-      const std::vector<float> particles = randomParticles(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
+      const std::vector<float> particles = particlesOver(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
       const std::vector<float2> scan = randomBeams(rng_, beams);
       Buffers b = upload(*k, particles, logWeight, scan);
       k->weight(b.logWeight, b.particles, b.beams, beams, map.grid);
@@ -259,7 +234,7 @@ TEST_P(PfSlamCudaMapRead, RegionUploadCopiesItsBoxThenWeightReadsIt) {
   HostMap map = randomMap(rng_, 160, 120);
   k->regionUpload(map, {10, 10, 20, 20});  // a fresh copy takes the whole map, whatever the box
   const int n = 4097;
-  const std::vector<float> particles = randomParticles(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
+  const std::vector<float> particles = particlesOver(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
   const std::vector<float2> scan = randomBeams(rng_, 180);
   const auto scored = [&](const std::vector<float>& score) { return referenceWeight(logWeight, particles, scan, score, map.grid); };
   const auto weighed = [&] {
@@ -270,7 +245,7 @@ TEST_P(PfSlamCudaMapRead, RegionUploadCopiesItsBoxThenWeightReadsIt) {
   EXPECT_TRUE(sameBits(scored(map.score), weighed())) << "the fresh copy";
 
   const std::vector<float> before = map.score;
-  const std::vector<float> changed = randomScores(rng_, map.score.size());
+  const std::vector<float> changed = randomScores(rng_, map.grid);
   const CellBox box{uniformInt(rng_, 0, 40), uniformInt(rng_, 0, 30), uniformInt(rng_, 90, 160), uniformInt(rng_, 60, 120)};
   SCOPED_TRACE(fmt::format("box [{}, {}) x [{}, {}), map read {}", box.x0, box.x1, box.y0, box.y1, nameOf(GetParam())));
   map.score = changed;  // every cell, inside the box and out (the same memory: the vector keeps its size)
@@ -303,7 +278,7 @@ TEST_P(PfSlamCudaMapRead, EachHostMapIsCopiedFromItsOwnMemory) {
     const HostMap copy = map;
     for (const HostMap* m : {static_cast<const HostMap*>(&map), &copy}) {
       k->regionUpload(*m, wholeOf(*m));
-      const std::vector<float> particles = randomParticles(rng_, m->grid, n), logWeight = randomLogWeights(rng_, n);
+      const std::vector<float> particles = particlesOver(rng_, m->grid, n), logWeight = randomLogWeights(rng_, n);
       Buffers b = upload(*k, particles, logWeight, scan);
       k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), m->grid);
       EXPECT_TRUE(sameBits(referenceWeight(logWeight, particles, scan, m->score, m->grid), downloadWeights(*k, b.logWeight)));
@@ -316,7 +291,7 @@ TEST_P(PfSlamCudaMapRead, WeightNeedsTheGridsMapOnTheDevice) {
   const auto k = cudaKernels(GetParam());
   const HostMap map = randomMap(rng_, 64, 48);
   const int n = 10;
-  Buffers b = upload(*k, randomParticles(rng_, map.grid, n), randomLogWeights(rng_, n), randomBeams(rng_, 5));
+  Buffers b = upload(*k, particlesOver(rng_, map.grid, n), randomLogWeights(rng_, n), randomBeams(rng_, 5));
   const auto expectError = [&](const PfGrid& g, const char* says) {
     try {
       k->weight(b.logWeight, b.particles, b.beams, 5, g);
@@ -343,15 +318,13 @@ INSTANTIATE_TEST_SUITE_P(MapRead, PfSlamCudaMapRead, ::testing::Values(PfMapRead
 TEST_F(PfSlamCuda, ResampleGathersOrShiftsAsTheReference) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const PfGrid g = randomGrid(rng_, 50, 40);
+  const PfGrid g = gridOf(rng_, 50, 40);
   for (const int n : kCounts) {
     SCOPED_TRACE(fmt::format("{} particles", n));
-    std::vector<float> particles = randomParticles(rng_, g, n), logWeight = randomLogWeights(rng_, n);
+    std::vector<float> particles = particlesOver(rng_, g, n), logWeight = randomLogWeights(rng_, n);
     Buffers b = upload(*k, particles, logWeight, {});
     for (int round = 0; round < 3; ++round) {
-      std::vector<int> ancestors(static_cast<size_t>(n));
-      for (int& a : ancestors) a = uniformInt(rng_, 0, n - 1);
-      std::sort(ancestors.begin(), ancestors.end());
+      const std::vector<int> ancestors = randomAncestors(rng_, n);
       k->resample(b.particles, b.logWeight, &ancestors, 0.0f);
       std::vector<float> gathered(particles.size());
       for (int i = 0; i < n; ++i) pf_storeParticle(gathered.data(), n, i, pf_loadParticle(particles.data(), n, ancestors[size_t(i)]));
@@ -383,10 +356,10 @@ constexpr double kEstimateTolerance = 1e-9;
 TEST_F(PfSlamCuda, EstimateIsWithinToleranceOfTheSumsAndRepeats) {
   SKIP_WITHOUT_CUDA_DEVICE();
   const auto k = cudaKernels();
-  const PfGrid g = randomGrid(rng_, 50, 40);
+  const PfGrid g = gridOf(rng_, 50, 40);
   for (const int n : {1, 255, 4097, 1000000}) {
     SCOPED_TRACE(fmt::format("{} particles", n));
-    const std::vector<float> particles = randomParticles(rng_, g, n), logWeight = randomLogWeights(rng_, n);
+    const std::vector<float> particles = particlesOver(rng_, g, n), logWeight = randomLogWeights(rng_, n);
     Buffers b = upload(*k, particles, logWeight, {});
     const EstimateSums first = k->estimate(b.particles, b.logWeight), second = k->estimate(b.particles, b.logWeight);
     const ReferenceSums expected = referenceEstimate(particles, logWeight);
@@ -410,7 +383,7 @@ TEST_P(PfSlamCudaMapRead, OneCycleOfStepsGivesCppsResults) {
   const auto cuda = makeKernels<Kernels>("pfslam", "cuda", params);
   HostMap map = randomMap(rng_, 257, 190);
   const int n = 10000;
-  const std::vector<float> particles = randomParticles(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
+  const std::vector<float> particles = particlesOver(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
   const std::vector<float2> scan = randomBeams(rng_, 180);
   Buffers on[2];
   Kernels* k[2] = {cpp.get(), cuda.get()};
@@ -418,7 +391,7 @@ TEST_P(PfSlamCudaMapRead, OneCycleOfStepsGivesCppsResults) {
     k[b]->regionUpload(map, wholeOf(map));
     on[b] = upload(*k[b], particles, logWeight, scan);
   }
-  const std::vector<float> changed = randomScores(rng_, map.score.size());
+  const std::vector<float> changed = randomScores(rng_, map.grid);
   std::copy(changed.begin(), changed.end(), map.score.begin());
   const CellBox box{30, 40, 200, 150};
   const PhiloxKey key{{unsigned(rng_()), 0u}};
@@ -442,9 +415,7 @@ TEST_P(PfSlamCudaMapRead, OneCycleOfStepsGivesCppsResults) {
   const ReferenceSums magnitude = referenceEstimate(on[0].particles.download(), downloadWeights(*cpp, on[0].logWeight));
   for (size_t s = 0; s < sums[0].size(); ++s)
     EXPECT_NEAR(sums[1][s], sums[0][s], kEstimateTolerance * magnitude.magnitude[s]) << "estimate sum " << s;
-  std::vector<int> ancestors(static_cast<size_t>(n));
-  for (int& a : ancestors) a = uniformInt(rng_, 0, n - 1);
-  std::sort(ancestors.begin(), ancestors.end());
+  const std::vector<int> ancestors = randomAncestors(rng_, n);
   for (int b = 0; b < 2; ++b) k[b]->resample(on[b].particles, on[b].logWeight, &ancestors, 0.0f);
   EXPECT_TRUE(sameBits(on[0].particles.download(), on[1].particles.download(), "cpp")) << "resample (gather)";
   EXPECT_TRUE(sameBits(downloadWeights(*cpp, on[0].logWeight), downloadWeights(*cuda, on[1].logWeight), "cpp"));
