@@ -5,7 +5,7 @@
 // within a stated tolerance, and the same bits on a rerun; regionUpload copies the box it is given
 // (and all of a fresh copy), so that weight then scores the host map's cells; weight without a map
 // on the device, or with a grid of another size, is an error; a host map freed and another made in
-// its memory is copied from afresh. Without a CUDA device every test that needs one skips, saying
+// its memory is copied from afresh; the pipeline on the synthetic office runs as on cpp. Without a CUDA device every test that needs one skips, saying
 // why ("no CUDA device: ...").
 #include <gtest/gtest.h>
 
@@ -25,10 +25,13 @@
 #include "common/error.h"
 #include "cuda/kfusion.h"
 #include "cuda/pfslam.h"
+#include "datasets/laser.h"
 #include "device_skips.h"
 #include "pfslam/kernels.h"
 #include "pfslam/map.h"
 #include "pfslam/math.h"
+#include "pfslam/params.h"
+#include "pfslam/pipeline.h"
 #include "pfslam_kernel_suite.h"
 #include "registry.h"
 #include "testing/compare.h"
@@ -307,6 +310,74 @@ TEST_P(PfSlamCudaMapRead, WeightNeedsTheGridsMapOnTheDevice) {
   other.width = 65;
   expectError(other, "64x48");
   k->weight(b.logWeight, b.particles, b.beams, 5, map.grid);  // the map's own grid
+}
+
+// ---- the pipeline ----------------------------------------------------------------------------------------
+
+constexpr size_t kPipelineScans = 20;
+
+struct PipelineRun {
+  std::vector<PlanarPose> poses;
+  std::vector<CycleStatus> status;
+};
+
+// The pipeline at the set's defaults (1000 particles, 180 beams, the likelihood field) but for
+// `upload`, over the first scans of the synthetic office.
+PipelineRun runPipeline(Kernels& kernels, const char* upload) {
+  const auto data = openLaserDataset(fmt::format("synthetic:office,scans={}", kPipelineScans));
+  ParamSet params(paramSpecs());
+  params.set("map.upload", upload, "test");
+  params.set("map.size", "40", "test");
+  const LaserGeometry& g = data->geometry();
+  const std::unique_ptr<KernelTimer> timer = kernels.device().makeTimer(kKernelCount, TimingMode::events);
+  Pipeline pipeline(kernels, fromParams(params), {int(g.beams), g.angleMin, g.angleStep, g.maxRange}, *timer);
+  PipelineRun run;
+  LaserFrame frame;
+  std::vector<double> ms;
+  std::vector<int> calls;
+  while (data->next(frame)) {
+    run.status.push_back(pipeline.processScan({frame.ranges.data(), {frame.odometry.x, frame.odometry.y, frame.odometry.yaw}}));
+    timer->collect(ms, calls);
+    for (int k = 0; k < kKernelCount; ++k) {
+      EXPECT_EQ(calls[size_t(k)], 1) << kKernels[size_t(k)].name << " timed once a cycle";
+      EXPECT_GE(ms[size_t(k)], 0.0) << kKernels[size_t(k)].name;
+    }
+    run.poses.push_back(pipeline.pose());
+  }
+  return run;
+}
+
+// Every step but the estimate gives cpp's bits, and the estimate's sums differ in their last bits
+// at most, which moves the double pose by about 1e-15 m; the map update takes the pose as float,
+// which rounds both to the same float unless one lies within that of a rounding boundary (a chance
+// of about 1e-8 a cycle). So the two runs are the same filter, and their poses agree to 1e-4 (a
+// cycle whose float pose did differ would move later estimates by about a cell, 5 cm). A failure
+// here that the kernel tests do not show is in the order of the steps' copies (a stage rewritten
+// before its copy ran, the map written while its copy was in flight). Both map reads; region and
+// whole uploads (map.upload), against one cpp run (whose copy of the map is the host's either way).
+TEST_P(PfSlamCudaMapRead, SyntheticOfficeRunsAsOnCpp) {
+  SKIP_WITHOUT_CUDA_DEVICE();
+  static const PipelineRun reference = [] {
+    const auto cpp = makeKernels<Kernels>("pfslam", "cpp", ParamSet(backendParamSpecs("pfslam")));
+    return runPipeline(*cpp, "region");
+  }();
+  ASSERT_EQ(reference.poses.size(), kPipelineScans);
+  EXPECT_TRUE(std::any_of(reference.status.begin(), reference.status.end(), [](const CycleStatus& s) { return s.resampled; }))
+      << "no cycle resampled: the gather goes untested here";
+  const auto cuda = cudaKernels(GetParam());
+  for (const char* upload : {"region", "whole"}) {
+    SCOPED_TRACE(fmt::format("map.upload={}, cuda.map_read={}", upload, nameOf(GetParam())));
+    const PipelineRun run = runPipeline(*cuda, upload);
+    ASSERT_EQ(run.poses.size(), reference.poses.size());
+    for (size_t c = 0; c < run.poses.size(); ++c) {
+      SCOPED_TRACE(fmt::format("cycle {}", c));
+      EXPECT_NEAR(run.poses[c].x, reference.poses[c].x, 1e-4);
+      EXPECT_NEAR(run.poses[c].y, reference.poses[c].y, 1e-4);
+      EXPECT_NEAR(run.poses[c].yaw, reference.poses[c].yaw, 1e-4);
+      EXPECT_EQ(run.status[c].resampled, reference.status[c].resampled);
+      EXPECT_EQ(run.status[c].changedCells, reference.status[c].changedCells);
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(MapRead, PfSlamCudaMapRead, ::testing::Values(PfMapRead::texture, PfMapRead::global),
