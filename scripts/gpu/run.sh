@@ -17,8 +17,9 @@
 #                        compute_size_ratio 2 and 1
 #             ncu        DRAM bytes of integrate (culled and sweep) and raycast from the hardware
 #                        counters
-#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes; and
-#                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction
+#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes;
+#                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction; and
+#                        bench_pfslam_cuda: pfslam's steps, weight by cuda.map_read, regionUpload
 #             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
 #                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device),
 #                        opencl, openmp and cpp
@@ -154,7 +155,7 @@ benchbin=$build/bench/slamperf_bench
 # The CUDA tests (kernel by kernel against cpp, and test_cuda.cpp), less the 100-frame run, which
 # the sanitizers would make slow.
 # SLAMPERF_GPU_SANITIZE_FILTER narrows them for the sanitizers (a gtest filter).
-cuda_tests=${SLAMPERF_GPU_SANITIZE_FILTER:-'Cuda*:*KFusionBackendTest.*/cuda:-CudaPipeline.SyntheticRoom*'}
+cuda_tests=${SLAMPERF_GPU_SANITIZE_FILTER:-'Cuda*:*KFusionBackendTest.*/cuda:*PfSlamCuda*:-CudaPipeline.SyntheticRoom*:*SyntheticOffice*'}
 
 # ---- stages -------------------------------------------------------------------------------------------
 
@@ -512,6 +513,16 @@ if bench:
             n = b["name"].split("/iterations:")[0].split("/manual_time")[0]
             t = b.get("real_time", 0) * {"ns": 1e-3, "us": 1, "ms": 1e3}.get(b.get("time_unit", "us"), 1)
             print(f"  {n:56} " + (f"ERROR {b.get('error_message', '')}" if b.get("error_occurred") else f"{t:9.2f}"))
+
+if bench:
+    rows = [b for b in bench.get("benchmarks", []) if b["name"].startswith("cuda/pfslam/")]
+    if rows:
+        print("\n==== bench_pfslam_cuda (events): us per call (copies: GB/s over the event time)")
+        for b in rows:
+            n = b["name"].split("/iterations:")[0].split("/manual_time")[0]
+            t = b.get("real_time", 0) * {"ns": 1e-3, "us": 1, "ms": 1e3}.get(b.get("time_unit", "us"), 1)
+            rate = f"  {b['event_GB_per_s']:7.2f} GB/s" if "event_GB_per_s" in b else ""
+            print(f"  {n:56} " + (f"ERROR {b.get('error_message', '')}" if b.get("error_occurred") else f"{t:9.2f}{rate}"))
 
 if bench:
     print(f"\n==== bench_cuda (events; copy bandwidth {copy or 0:.0f} GB/s read+written)")
