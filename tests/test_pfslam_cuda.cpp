@@ -19,6 +19,7 @@
 #include <cstring>
 #include <iterator>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,11 @@
 #include "testing/device_buffers.h"
 #include "testing/fixtures.h"
 #include "testing/pfslam_inputs.h"
+
+namespace slamperf::cuda {
+// The map read by its name in gtest's messages (found by argument-dependent lookup).
+void PrintTo(PfMapRead read, std::ostream* os) { *os << kPfMapReadNames[int(read)]; }
+}  // namespace slamperf::cuda
 
 namespace slamperf::pfslam {
 namespace {

@@ -23,6 +23,9 @@
 #             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
 #                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device),
 #                        opencl, openmp and cpp
+#             pfslam     slamperf run pfslam on synthetic:office (no files): cuda with each
+#                        cuda.map_read and map.upload, openmp and cpp, at 1,000 particles; cuda and
+#                        openmp at 10,000 and 100,000 too
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
 #                        builds the baseline, then the bench filter SLAMPERF_GPU_COMPARE_FILTER
@@ -106,7 +109,7 @@ esac
 data=${1:-./shared-data}
 [ $# -gt 0 ] && shift
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(info build test sanitize runs ncu bench dnaslam baselines table)
+[ ${#stages[@]} -eq 0 ] && stages=(info build test sanitize runs ncu bench dnaslam pfslam baselines table)
 data=$(realpath -m "$data")
 build=${SLAMPERF_GPU_BUILD:-build/gpu}
 results=$root/build/gpu-results
@@ -319,6 +322,26 @@ stage_dnaslam() {
   done
 }
 
+# pfslam on synthetic:office (its 650 scans: a loop and back to the start) into runs-pfslam/<name>:
+# <backend>[-<map read>-<upload>]-<particles>. SLAMPERF_GPU_PFSLAM_PARTICLES narrows the larger counts.
+stage_pfslam() {
+  local run backend read upload particles out
+  local -a params runs=(cuda-texture-region-1000 cuda-global-region-1000 cuda-texture-whole-1000
+    cuda-global-whole-1000 openmp-1000 cpp-1000)
+  for particles in ${SLAMPERF_GPU_PFSLAM_PARTICLES:-10000 100000}; do
+    runs+=("cuda-texture-region-$particles" "openmp-$particles")
+  done
+  for run in "${runs[@]}"; do
+    IFS=- read -r backend read upload particles <<<"$run"
+    params=(--param "particles=${particles:-$read}")
+    [ "$backend" = cuda ] && params+=(--param "cuda.map_read=$read" --param "map.upload=$upload")
+    out=$results/runs-pfslam/$run
+    rm -rf "$out"
+    step "pfslam-$run" 300 "$results/pfslam-$run.log" "$bin" run pfslam --backend "$backend" \
+      --dataset synthetic:office --out "$out" "${params[@]}"
+  done
+}
+
 # cpp at ratio 1 takes about a second a frame: only with SLAMPERF_CPP_RATIO1=1.
 stage_baselines() {
   have_data || return 0
@@ -514,6 +537,25 @@ if bench:
             t = b.get("real_time", 0) * {"ns": 1e-3, "us": 1, "ms": 1e3}.get(b.get("time_unit", "us"), 1)
             print(f"  {n:56} " + (f"ERROR {b.get('error_message', '')}" if b.get("error_occurred") else f"{t:9.2f}"))
 
+pf = sorted(glob.glob(os.path.join(results, "runs-pfslam", "*", "summary.json")))
+if pf:
+    kernels = ["motion", "upload", "weight", "download", "resample", "estimate", "mapUpdate", "regionUpload"]
+    print("\n==== slamperf run pfslam, synthetic:office: ms per cycle (computation mean, median; kernels' calls "
+          "added)")
+    print(f"  {'run':28} {'comp':>7} {'median':>7} " + " ".join(f"{k[:8]:>8}" for k in kernels) + f" {'ATE m':>7}")
+    for path in pf:
+        j = load(path)
+        if not j:
+            continue
+        cycles = max(j.get("frames", {}).get("measured", 0) or 0, 1)
+        comp = j.get("computation", {})
+        ate = j.get("accuracy", {}).get("ate", {})
+        per = [(j.get("kernels", {}).get(k, {}).get("total_ms") or 0) / cycles for k in kernels]
+        print(f"  {os.path.basename(os.path.dirname(path)):28} {comp.get('mean_ms', 0):7.3f} "
+              f"{comp.get('median_ms', 0):7.3f} " + " ".join(f"{v:8.4f}" for v in per) +
+              f" {ate.get('rmse_m', float('nan')):7.4f}" + ("" if j.get("status") == "complete" else f"  ({j.get('status')})"))
+    print("  the paper: regionUpload 0.8 ms for the changed box against 6 ms for the whole map")
+
 if bench:
     rows = [b for b in bench.get("benchmarks", []) if b["name"].startswith("cuda/pfslam/")]
     if rows:
@@ -552,9 +594,9 @@ PY
 
 for s in "${stages[@]}"; do
   case $s in
-    info | build | test | gputest | sanitize | runs | ncu | bench | dnaslam | baselines | compare | table) ;;
+    info | build | test | gputest | sanitize | runs | ncu | bench | dnaslam | pfslam | baselines | compare | table) ;;
     *)
-      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench dnaslam baselines compare" \
+      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench dnaslam pfslam baselines compare" \
         "table)" >&2
       exit 2
       ;;
