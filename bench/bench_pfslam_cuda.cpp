@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <random>
 #include <string>
@@ -50,11 +51,13 @@ using namespace slamperf::pfslam;  // NOLINT: the set's kernels and types
 constexpr int kBeams = 180;
 constexpr int kMapCells = 3000;
 constexpr float kResolution = 0.05f;
-constexpr int kRoomCells = 200;  // 10 m
-constexpr int kDoorCells = 20;   // 1 m, in the middle of every wall
+constexpr int kRoomCells = 200;          // 10 m
+constexpr int kDoorCells = 20;           // 1 m, in the middle of every wall
 const PfPose kRobot{-2.3f, 1.7f, 0.4f};  // inside the room around the map's centre
 
-PfGrid benchGrid() { return {-0.5f * kMapCells * kResolution, -0.5f * kMapCells * kResolution, kResolution, kMapCells, kMapCells, 0.0f}; }
+PfGrid benchGrid() {
+  return {-0.5f * kMapCells * kResolution, -0.5f * kMapCells * kResolution, kResolution, kMapCells, kMapCells, 0.0f};
+}
 
 bool isWall(int x, int y) {
   const int rx = x % kRoomCells, ry = y % kRoomCells;
@@ -72,7 +75,8 @@ HostMap benchMap() {
   map.score.assign(cells, 0.0f);
   for (int y = 0; y < kMapCells; ++y)
     for (int x = 0; x < kMapCells; ++x)
-      if (isWall(x, y)) map.score[size_t(x) + size_t(kMapCells) * y] = 1.0f, map.logOdds[size_t(x) + size_t(kMapCells) * y] = 2.0f;
+      if (isWall(x, y))
+        map.score[size_t(x) + size_t(kMapCells) * y] = 1.0f, map.logOdds[size_t(x) + size_t(kMapCells) * y] = 2.0f;
   return map;
 }
 
@@ -194,7 +198,8 @@ void benchStep(benchmark::State& state, Kernel kernel, int n, PfMapRead read, bo
             [&] { k.upload(f.beams, f.scan.data(), int(f.scan.size())); });
       break;
     case kWeight:
-      timed(state, f, kernel, n, 0, [&] { k.weight(f.logWeight, f.particles, f.beams, int(f.scan.size()), f.map.grid); });
+      timed(state, f, kernel, n, 0,
+            [&] { k.weight(f.logWeight, f.particles, f.beams, int(f.scan.size()), f.map.grid); });
       break;
     case kDownload:
       timed(state, f, kernel, n, sizeof(float) * size_t(n), [&] { k.download(host.data(), f.logWeight); });
@@ -219,8 +224,9 @@ void benchRegionUpload(benchmark::State& state, int cells, PfMapRead read) {
   Filter f(1000, read);
   const int cx = pf_cellIndex(f.map.grid, kRobot.x, kRobot.y) % kMapCells;
   const int cy = pf_cellIndex(f.map.grid, kRobot.x, kRobot.y) / kMapCells;
-  const CellBox box = cells == 0 ? CellBox{0, 0, kMapCells, kMapCells}
-                                 : CellBox{cx - cells / 2, cy - cells / 2, cx + cells - cells / 2, cy + cells - cells / 2};
+  const CellBox box = cells == 0
+                          ? CellBox{0, 0, kMapCells, kMapCells}
+                          : CellBox{cx - cells / 2, cy - cells / 2, cx + cells - cells / 2, cy + cells - cells / 2};
   const double bytes = sizeof(float) * double(box.x1 - box.x0) * double(box.y1 - box.y0);
   timed(state, f, kRegionUpload, 0, bytes, [&] { f.kernels->regionUpload(f.map, box); });
   state.counters["cells"] = double(box.x1 - box.x0) * double(box.y1 - box.y0);
@@ -234,18 +240,22 @@ const bool registered = [] {
     benchmark::RegisterBenchmark(name.c_str(), f)->Unit(benchmark::kMicrosecond)->UseManualTime();
   };
   for (const int n : {1000, 10000, 100000}) {
-    add(fmt::format("cuda/pfslam/motion/{}", n), [=](benchmark::State& s) { benchStep(s, kMotion, n, PfMapRead::texture, false); });
+    add(fmt::format("cuda/pfslam/motion/{}", n),
+        [=](benchmark::State& s) { benchStep(s, kMotion, n, PfMapRead::texture, false); });
     for (const PfMapRead read : {PfMapRead::texture, PfMapRead::global})
       add(fmt::format("cuda/pfslam/weight/{}/{}", n, nameOf(read)),
           [=](benchmark::State& s) { benchStep(s, kWeight, n, read, false); });
-    add(fmt::format("cuda/pfslam/download/{}", n), [=](benchmark::State& s) { benchStep(s, kDownload, n, PfMapRead::texture, false); });
+    add(fmt::format("cuda/pfslam/download/{}", n),
+        [=](benchmark::State& s) { benchStep(s, kDownload, n, PfMapRead::texture, false); });
     add(fmt::format("cuda/pfslam/resample/{}/gather", n),
         [=](benchmark::State& s) { benchStep(s, kResample, n, PfMapRead::texture, true); });
     add(fmt::format("cuda/pfslam/resample/{}/shift", n),
         [=](benchmark::State& s) { benchStep(s, kResample, n, PfMapRead::texture, false); });
-    add(fmt::format("cuda/pfslam/estimate/{}", n), [=](benchmark::State& s) { benchStep(s, kEstimate, n, PfMapRead::texture, false); });
+    add(fmt::format("cuda/pfslam/estimate/{}", n),
+        [=](benchmark::State& s) { benchStep(s, kEstimate, n, PfMapRead::texture, false); });
   }
-  add(fmt::format("cuda/pfslam/upload/{}", kBeams), [](benchmark::State& s) { benchStep(s, kUpload, 1000, PfMapRead::texture, false); });
+  add(fmt::format("cuda/pfslam/upload/{}", kBeams),
+      [](benchmark::State& s) { benchStep(s, kUpload, 1000, PfMapRead::texture, false); });
   for (const PfMapRead read : {PfMapRead::texture, PfMapRead::global}) {
     add(fmt::format("cuda/pfslam/regionUpload/200x200/{}", nameOf(read)),
         [=](benchmark::State& s) { benchRegionUpload(s, 200, read); });

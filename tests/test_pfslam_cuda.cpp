@@ -5,8 +5,8 @@
 // within a stated tolerance, and the same bits on a rerun; regionUpload copies the box it is given
 // (and all of a fresh copy), so that weight then scores the host map's cells; weight without a map
 // on the device, or with a grid of another size, is an error; a host map freed and another made in
-// its memory is copied from afresh; the pipeline on the synthetic office runs as on cpp. Without a CUDA device every test that needs one skips, saying
-// why ("no CUDA device: ...").
+// its memory is copied from afresh; the pipeline on the synthetic office runs as on cpp. Without a CUDA device every
+// test that needs one skips, saying why ("no CUDA device: ...").
 #include <gtest/gtest.h>
 
 #ifdef SLAMPERF_HAVE_CUDA
@@ -64,8 +64,8 @@ std::unique_ptr<Kernels> cudaKernels(PfMapRead read = cuda::PfSlamOptions{}.mapR
 
 // ---- the kernel suite, for both reads of the score map ----------------------------------------------------
 
-INSTANTIATE_TEST_SUITE_P(Cuda, PfSlamKernels, ::testing::Values("cuda,cuda.map_read=texture", "cuda,cuda.map_read=global"),
-                         kernelSuiteName);
+INSTANTIATE_TEST_SUITE_P(Cuda, PfSlamKernels,
+                         ::testing::Values("cuda,cuda.map_read=texture", "cuda,cuda.map_read=global"), kernelSuiteName);
 
 // ---- parameters (no device needed) -------------------------------------------------------------------
 
@@ -76,7 +76,8 @@ TEST(PfSlamCudaParams, MapReadChoicesAreTheEnumsWithTheOptionsDefault) {
   const auto spec = std::find_if(params.specs().begin(), params.specs().end(),
                                  [](const ParamSpec& s) { return s.name == "cuda.map_read"; });
   ASSERT_NE(spec, params.specs().end());
-  EXPECT_EQ(spec->choices, std::vector<std::string>(std::begin(cuda::kPfMapReadNames), std::end(cuda::kPfMapReadNames)));
+  EXPECT_EQ(spec->choices,
+            std::vector<std::string>(std::begin(cuda::kPfMapReadNames), std::end(cuda::kPfMapReadNames)));
   EXPECT_EQ(params.choice("cuda.map_read"), nameOf(cuda::PfSlamOptions{}.mapRead));
 }
 
@@ -127,7 +128,8 @@ std::vector<float> particlesOver(Rng& rng, const PfGrid& g, int n) {
 
 std::vector<float> referenceMotion(std::vector<float> p, const PfMotion& m, PhiloxKey key, unsigned cycle) {
   const int n = int(p.size() / 3);
-  for (int i = 0; i < n; ++i) pf_storeParticle(p.data(), n, i, pf_moveParticle(pf_loadParticle(p.data(), n, i), m, key, unsigned(i), cycle));
+  for (int i = 0; i < n; ++i)
+    pf_storeParticle(p.data(), n, i, pf_moveParticle(pf_loadParticle(p.data(), n, i), m, key, unsigned(i), cycle));
   return p;
 }
 
@@ -135,7 +137,8 @@ std::vector<float> referenceWeight(std::vector<float> logWeight, const std::vect
                                    const std::vector<float2>& beams, const std::vector<float>& score, const PfGrid& g) {
   const int n = int(logWeight.size());
   for (int i = 0; i < n; ++i)
-    logWeight[size_t(i)] += pf_scanScore(pf_loadParticle(p.data(), n, i), beams.data(), int(beams.size()), score.data(), g);
+    logWeight[size_t(i)] +=
+        pf_scanScore(pf_loadParticle(p.data(), n, i), beams.data(), int(beams.size()), score.data(), g);
   return logWeight;
 }
 
@@ -201,7 +204,8 @@ TEST_F(PfSlamCuda, MotionGivesTheReferencesBits) {
     Buffers b = upload(*k, expected, std::vector<float>(size_t(n), 0.0f), {});
     const PhiloxKey key{{unsigned(rng_()), unsigned(rng_())}};
     // Three cycles, one of them a turn of more than pi (the yaw wraps) and one with no noise.
-    const PfMotion motions[] = {{0.1f, -0.02f, 0.05f, 0.02f, 0.01f}, {-0.3f, 0.2f, 3.5f, 0.05f, 0.3f}, {0.2f, 0, 0, 0, 0}};
+    const PfMotion motions[] = {
+        {0.1f, -0.02f, 0.05f, 0.02f, 0.01f}, {-0.3f, 0.2f, 3.5f, 0.05f, 0.3f}, {0.2f, 0, 0, 0, 0}};
     for (unsigned cycle = 0; cycle < 3; ++cycle) {
       k->motion(b.particles, motions[cycle], key, cycle + 7);
       expected = referenceMotion(expected, motions[cycle], key, cycle + 7);
@@ -245,7 +249,9 @@ TEST_P(PfSlamCudaMapRead, RegionUploadCopiesItsBoxThenWeightReadsIt) {
   const int n = 4097;
   const std::vector<float> particles = particlesOver(rng_, map.grid, n), logWeight = randomLogWeights(rng_, n);
   const std::vector<float2> scan = randomBeams(rng_, 180);
-  const auto scored = [&](const std::vector<float>& score) { return referenceWeight(logWeight, particles, scan, score, map.grid); };
+  const auto scored = [&](const std::vector<float>& score) {
+    return referenceWeight(logWeight, particles, scan, score, map.grid);
+  };
   const auto weighed = [&] {
     Buffers b = upload(*k, particles, logWeight, scan);
     k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), map.grid);
@@ -255,12 +261,14 @@ TEST_P(PfSlamCudaMapRead, RegionUploadCopiesItsBoxThenWeightReadsIt) {
 
   const std::vector<float> before = map.score;
   const std::vector<float> changed = randomScores(rng_, map.grid);
-  const CellBox box{uniformInt(rng_, 0, 40), uniformInt(rng_, 0, 30), uniformInt(rng_, 90, 160), uniformInt(rng_, 60, 120)};
+  const CellBox box{uniformInt(rng_, 0, 40), uniformInt(rng_, 0, 30), uniformInt(rng_, 90, 160),
+                    uniformInt(rng_, 60, 120)};
   SCOPED_TRACE(fmt::format("box [{}, {}) x [{}, {}), map read {}", box.x0, box.x1, box.y0, box.y1, nameOf(GetParam())));
   map.score = changed;  // every cell, inside the box and out (the same memory: the vector keeps its size)
   std::vector<float> device = before;  // what the device's copy should hold after the box's upload
   for (int y = box.y0; y < box.y1; ++y)
-    for (int x = box.x0; x < box.x1; ++x) device[size_t(x) + size_t(map.grid.width) * y] = changed[size_t(x) + size_t(map.grid.width) * y];
+    for (int x = box.x0; x < box.x1; ++x)
+      device[size_t(x) + size_t(map.grid.width) * y] = changed[size_t(x) + size_t(map.grid.width) * y];
   k->regionUpload(map, box);
   const std::vector<float> boxOnly = weighed();
   EXPECT_TRUE(sameBits(scored(device), boxOnly)) << "after the box";
@@ -290,7 +298,8 @@ TEST_P(PfSlamCudaMapRead, EachHostMapIsCopiedFromItsOwnMemory) {
       const std::vector<float> particles = particlesOver(rng_, m->grid, n), logWeight = randomLogWeights(rng_, n);
       Buffers b = upload(*k, particles, logWeight, scan);
       k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), m->grid);
-      EXPECT_TRUE(sameBits(referenceWeight(logWeight, particles, scan, m->score, m->grid), downloadWeights(*k, b.logWeight)));
+      EXPECT_TRUE(
+          sameBits(referenceWeight(logWeight, particles, scan, m->score, m->grid), downloadWeights(*k, b.logWeight)));
     }
   }
 }
@@ -342,7 +351,8 @@ PipelineRun runPipeline(Kernels& kernels, const char* upload) {
   std::vector<double> ms;
   std::vector<int> calls;
   while (data->next(frame)) {
-    run.status.push_back(pipeline.processScan({frame.ranges.data(), {frame.odometry.x, frame.odometry.y, frame.odometry.yaw}}));
+    run.status.push_back(
+        pipeline.processScan({frame.ranges.data(), {frame.odometry.x, frame.odometry.y, frame.odometry.yaw}}));
     timer->collect(ms, calls);
     for (int k = 0; k < kKernelCount; ++k) {
       EXPECT_EQ(calls[size_t(k)], 1) << kKernels[size_t(k)].name << " timed once a cycle";
@@ -368,8 +378,9 @@ TEST_P(PfSlamCudaMapRead, SyntheticOfficeRunsAsOnCpp) {
     return runPipeline(*cpp, "region");
   }();
   ASSERT_EQ(reference.poses.size(), kPipelineScans);
-  EXPECT_TRUE(std::any_of(reference.status.begin(), reference.status.end(), [](const CycleStatus& s) { return s.resampled; }))
-      << "no cycle resampled: the gather goes untested here";
+  EXPECT_TRUE(std::any_of(reference.status.begin(), reference.status.end(), [](const CycleStatus& s) {
+    return s.resampled;
+  })) << "no cycle resampled: the gather goes untested here";
   const auto cuda = cudaKernels(GetParam());
   for (const char* upload : {"region", "whole"}) {
     SCOPED_TRACE(fmt::format("map.upload={}, cuda.map_read={}", upload, nameOf(GetParam())));
@@ -404,7 +415,8 @@ TEST_F(PfSlamCuda, ResampleGathersOrShiftsAsTheReference) {
       const std::vector<int> ancestors = randomAncestors(rng_, n);
       k->resample(b.particles, b.logWeight, &ancestors, 0.0f);
       std::vector<float> gathered(particles.size());
-      for (int i = 0; i < n; ++i) pf_storeParticle(gathered.data(), n, i, pf_loadParticle(particles.data(), n, ancestors[size_t(i)]));
+      for (int i = 0; i < n; ++i)
+        pf_storeParticle(gathered.data(), n, i, pf_loadParticle(particles.data(), n, ancestors[size_t(i)]));
       particles = gathered;
       EXPECT_TRUE(sameBits(particles, b.particles.download())) << "round " << round;
       EXPECT_TRUE(sameBits(std::vector<float>(size_t(n), 0.0f), downloadWeights(*k, b.logWeight))) << "round " << round;

@@ -17,6 +17,9 @@
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "cuda/device.h"
@@ -101,8 +104,8 @@ class DeviceScoreMap {
       rt::copy2DToDevice(linear_.as<float>() + first, pitch, score + first, pitch, sizeof(float) * columns, rows,
                          context_->stream(), "regionUpload");
     else
-      rt::copy2DToArray(array_, size_t(box.x0), size_t(box.y0), score + first, pitch, columns, rows,
-                        context_->stream(), "regionUpload");
+      rt::copy2DToArray(array_, size_t(box.x0), size_t(box.y0), score + first, pitch, columns, rows, context_->stream(),
+                        "regionUpload");
   }
 
   PfMapSource source() const { return {linear_.as<const float>(), texture_}; }
@@ -141,9 +144,10 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
     try {
       rt::checkLaunch(table.probe(), fmt::format("loading the kernels on device {} ({})", device, describeDevice(p)));
     } catch (const Error& e) {
-      throw Error(fmt::format("backend 'cuda': {}; this build is for sm_{}: reconfigure with "
-                              "-DCMAKE_CUDA_ARCHITECTURES={}{}",
-                              e.what(), compiledArchitectures(), p.major, p.minor));
+      throw Error(
+          fmt::format("backend 'cuda': {}; this build is for sm_{}: reconfigure with "
+                      "-DCMAKE_CUDA_ARCHITECTURES={}{}",
+                      e.what(), compiledArchitectures(), p.major, p.minor));
     }
     device_ = std::make_unique<CudaDevice>(
         context_, kernelNames(pfslam::kKernels),
@@ -322,8 +326,9 @@ std::unique_ptr<pfslam::Kernels> makePfSlamKernels(const ParamSet& params) {
   PfSlamOptions options;
   if (params.has("device")) options.device = params.text("device");
   if (params.has("cuda.fmad") && params.boolean("cuda.fmad"))
-    throw Error("parameter 'cuda.fmad' = true: the cuda backend's pfslam kernels are built exact only "
-                "(-fmad=false), so that motion and weight give cpp's bits; leave it false");
+    throw Error(
+        "parameter 'cuda.fmad' = true: the cuda backend's pfslam kernels are built exact only "
+        "(-fmad=false), so that motion and weight give cpp's bits; leave it false");
   if (params.has("cuda.map_read"))
     options.mapRead = params.choice("cuda.map_read") == "global" ? PfMapRead::global : PfMapRead::texture;
   return makePfSlamKernels(options);

@@ -28,9 +28,9 @@ __global__ void __launch_bounds__(kPfThreads)
 }
 
 // cuda.map_read=global: math.h's pf_scanScore as it is, the map read by plain loads.
-__global__ void __launch_bounds__(kPfThreads) weightGlobalKernel(float* logWeight, const float* particles, int n,
-                                                                 const float2* beams, int count, PfGrid g,
-                                                                 const float* map) {
+__global__ void __launch_bounds__(kPfThreads)
+    weightGlobalKernel(float* logWeight, const float* particles, int n, const float2* beams, int count, PfGrid g,
+                       const float* map) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= n) return;
   logWeight[i] += pf_scanScore(pf_loadParticle(particles, n, i), beams, count, map, g);
@@ -39,9 +39,9 @@ __global__ void __launch_bounds__(kPfThreads) weightGlobalKernel(float* logWeigh
 // cuda.map_read=texture: pf_scanScore's loop, the same sum in the same order, but each cell read
 // through the texture at its centre (point sampling: the cell's value exactly). The column and
 // row come from the cell index, which pf_endpointCell gives (-1 outside the grid).
-__global__ void __launch_bounds__(kPfThreads) weightTextureKernel(float* logWeight, const float* particles, int n,
-                                                                  const float2* beams, int count, PfGrid g,
-                                                                  cudaTextureObject_t map) {
+__global__ void __launch_bounds__(kPfThreads)
+    weightTextureKernel(float* logWeight, const float* particles, int n, const float2* beams, int count, PfGrid g,
+                        cudaTextureObject_t map) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= n) return;
   const PfPose p = pf_loadParticle(particles, n, i);
@@ -92,7 +92,7 @@ __global__ void __launch_bounds__(kPfThreads) estimateKernel(const float* partic
   double sums[kPfEstimateSums];
 #pragma unroll
   for (int k = 0; k < kPfEstimateSums; ++k) sums[k] = 0;
-  accumulateGridStride(unsigned(n), sums, [&](double (&s)[kPfEstimateSums], unsigned i) {
+  accumulateGridStride(unsigned(n), sums, [&](double(&s)[kPfEstimateSums], unsigned i) {
     double t[kPfEstimateSums];
     estimateTerms(pf_loadParticle(particles, n, int(i)), logWeight[i], t);
 #pragma unroll
@@ -124,8 +124,8 @@ PfLaunchResult launchMotion(rt::Stream s, float* particles, int n, const PfMotio
 PfLaunchResult launchWeight(rt::Stream s, float* logWeight, const float* particles, int n, const float2* beams,
                             int count, const PfGrid& grid, const PfMapSource& map, bool texture) {
   if (texture)
-    return launchOverCount(s, unsigned(n), kPfThreads, weightTextureKernel, logWeight, particles, n, beams, count,
-                           grid, cudaTextureObject_t(map.texture));
+    return launchOverCount(s, unsigned(n), kPfThreads, weightTextureKernel, logWeight, particles, n, beams, count, grid,
+                           cudaTextureObject_t(map.texture));
   return launchOverCount(s, unsigned(n), kPfThreads, weightGlobalKernel, logWeight, particles, n, beams, count, grid,
                          map.linear);
 }
@@ -144,8 +144,7 @@ PfLaunchResult launchEstimate(rt::Stream s, const float* particles, const float*
   estimateKernel<<<reduceBlocks(n), kPfThreads, 0, st>>>(particles, logWeight, n, scratch.partials, scratch.ticket,
                                                          scratch.totals);
   if (const int e = launched()) return e;
-  return int(cudaMemcpyAsync(hostTotals, scratch.totals, sizeof(double) * kPfEstimateSums, cudaMemcpyDeviceToHost,
-                             st));
+  return int(cudaMemcpyAsync(hostTotals, scratch.totals, sizeof(double) * kPfEstimateSums, cudaMemcpyDeviceToHost, st));
 }
 
 }  // namespace

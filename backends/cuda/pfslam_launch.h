@@ -31,8 +31,8 @@ struct PfReduceScratch {
 // Where the weight kernel reads the score map (cuda.map_read): the linear copy by plain global
 // loads, or the texture object over the cudaArray copy (rt::createPointTexture).
 struct PfMapSource {
-  const float* linear;   // W x H floats, row-major (global)
-  rt::Texture texture;   // (texture)
+  const float* linear;  // W x H floats, row-major (global)
+  rt::Texture texture;  // (texture)
 };
 
 // cudaError_t, as an int (0: success); rt::checkLaunch turns it into an Error naming the kernel.
@@ -48,8 +48,8 @@ struct PfKernelTable {
                            const pfslam::PhiloxKey& key, unsigned cycle);
   // logWeight[i] += particle i's scan score over `count` beams, reading the map from `map` by
   // global loads (texture false) or through its texture (texture true).
-  PfLaunchResult (*weight)(rt::Stream, float* logWeight, const float* particles, int n, const float2* beams,
-                           int count, const pfslam::PfGrid& grid, const PfMapSource& map, bool texture);
+  PfLaunchResult (*weight)(rt::Stream, float* logWeight, const float* particles, int n, const float2* beams, int count,
+                           const pfslam::PfGrid& grid, const PfMapSource& map, bool texture);
   // out's particle i = in's particle ancestors[i] (both of n), and every log weight 0.
   PfLaunchResult (*gather)(rt::Stream, float* out, const float* in, const int* ancestors, float* logWeight, int n);
   // Every log weight lowered by `shift`.
