@@ -369,8 +369,8 @@ PipelineRun runPipeline(Kernels& kernels, const char* upload) {
 // of about 1e-8 a cycle). So the two runs are the same filter, and their poses agree to 1e-4 (a
 // cycle whose float pose did differ would move later estimates by about a cell, 5 cm). A failure
 // here that the kernel tests do not show is in the order of the steps' copies (a stage rewritten
-// before its copy ran, the map written while its copy was in flight). Both map reads; region and
-// whole uploads (map.upload), against one cpp run (whose copy of the map is the host's either way).
+// before its copy ran). Both map reads; region and whole uploads (map.upload), against one cpp run
+// (whose copy of the map is the host's either way).
 TEST_P(PfSlamCudaMapRead, SyntheticOfficeRunsAsOnCpp) {
   SKIP_WITHOUT_CUDA_DEVICE();
   static const PipelineRun reference = [] {

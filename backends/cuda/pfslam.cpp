@@ -6,11 +6,12 @@
 //   regionUpload  the box of the host's score map, cudaMemcpy2DAsync into the linear copy
 //             (cuda.map_read=global) or cudaMemcpy2DToArrayAsync into the texture's array
 //             (texture), straight from the host map, which is page-locked once (cudaHostRegister,
-//             held by the map's scorePin) where the system allows; else from pageable memory
+//             held by the map's scorePin) where the system allows, else from pageable memory;
+//             the call returns once the copy has read the map
 //   resample  gathers the particles into a second buffer, which then becomes the particles'
 //             (CudaBuffer::swapMemory), so nothing is copied back
-// mapUpdate is the host's (kernels.h's default), after the last regionUpload's copy from the map
-// has finished. Kernel times come from the device's timer (CudaTimer: events).
+// mapUpdate is the host's (kernels.h's default). Kernel times come from the device's timer
+// (CudaTimer: events).
 #include "cuda/pfslam.h"
 
 #include <fmt/format.h>
@@ -236,22 +237,16 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
     return sums;
   }
 
-  // The host's update, once the stream has passed the last copy from the map (regionUpload's copy
-  // from page-locked memory runs while the host goes on).
-  pfslam::CellBox runMapUpdate(HostMap& map, const pfslam::PfPose& laser, const pfslam::PfScan& scan,
-                               const pfslam::PfMapModel& model) override {
-    waitForMapCopy();
-    return Kernels::runMapUpdate(map, laser, scan, model);
-  }
-
   // The interface sends the whole map when its size changes (the first call too): a new copy then.
   void runRegionUpload(const HostMap& map, const CellBox& box) override {
     context_->makeCurrent();
     if (!map_.holds(map.grid.width, map.grid.height)) map_.allocate(map.grid.width, map.grid.height);
     pin(map);
     map_.copyBox(map.score.data(), box);
+    // The copy from page-locked memory runs while the host goes on: wait for it (only it, not the
+    // work queued before), so that the host map may change once this returns, as on the CPU backends.
     rt::record(mapCopied_, context_->stream(), "regionUpload");
-    mapCopyPending_ = true;
+    rt::waitFor(mapCopied_, "regionUpload");
   }
 
   // The map's score page-locked once, held by the map itself (map.h's HostPin): released with it, or
@@ -261,7 +256,6 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
     const size_t bytes = sizeof(float) * map.score.size();
     if (held.release && held.pointer == map.score.data() && held.bytes == bytes) return;
     if (refusedPin_ == map.score.data()) return;  // pageable copies, without asking again each cycle
-    waitForMapCopy();
     held = HostPin();  // the old hold released (a move)
     void* pointer = const_cast<float*>(map.score.data());
     if (!rt::registerHost(pointer, bytes)) {
@@ -277,13 +271,6 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
     });
     held.pointer = pointer;
     held.bytes = bytes;
-  }
-
-  void waitForMapCopy() {
-    if (!mapCopyPending_) return;
-    context_->makeCurrent();
-    rt::waitFor(mapCopied_, "regionUpload");
-    mapCopyPending_ = false;
   }
 
   template <class Launch, class... Args>
@@ -311,7 +298,6 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
   PinnedMemory totalsHost_;
   DeviceScoreMap map_;
   rt::Event mapCopied_ = nullptr;
-  bool mapCopyPending_ = false;
   const void* refusedPin_ = nullptr;
 };
 
