@@ -13,13 +13,14 @@
 //
 // The map is the paper's size: 3000 x 3000 cells of 5 cm (150 m square, 36 MB of scores), a floor
 // plan of 10 m rooms with 1 m doors, the count model (1 on a wall cell, else 0). The scan is 180
-// beams over 360 degrees from the middle of a room, cast in that plan (every beam hits a wall); the
+// beams over 360 degrees from inside a room, cast in that plan (every beam hits a wall); the
 // particles are spread about that pose by 0.2 m and 0.1 rad, as after a cycle's motion, so that the
 // weight kernel reads the map where a real filter does. Counters: particles_per_second and
 // ns_per_particle; for the copies (upload, download, regionUpload) bytes_per_second and
 // event_GB_per_s (the bytes over the summed event time); wall_us, the host's time for a call
-// (the host's memcpy into the stages, the launch and, for download and estimate, the wait).
-// Only with a CUDA device.
+// (the host's memcpy into the stages, the launch and, for download, estimate and regionUpload, the
+// wait). The host map is page-locked once (cudaHostRegister) before the timed calls, as a run's
+// is. Only with a CUDA device.
 #include <benchmark/benchmark.h>
 
 #ifdef SLAMPERF_HAVE_CUDA
