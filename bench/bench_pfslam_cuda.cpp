@@ -9,7 +9,9 @@
 //   cuda/pfslam/resample/<particles>/gather         ancestors up, gather, swap, log weights 0
 //   cuda/pfslam/resample/<particles>/shift          no resampling: the log weights shifted
 //   cuda/pfslam/estimate/<particles>                the sums in double, to the host
-//   cuda/pfslam/regionUpload/<box>/<map_read>       a 200x200-cell box against the whole map
+//   cuda/pfslam/regionUpload/<box>/<map_read>/<memory>  a 200x200-cell box against the whole map,
+//                                                   from the host map page-locked (pinned: a run's)
+//                                                   or pageable (the driver stages it)
 //
 // The map is the paper's size: 3000 x 3000 cells of 5 cm (150 m square, 36 MB of scores), a floor
 // plan of 10 m rooms with 1 m doors, the count model (1 on a wall cell, else 0). The scan is 180
@@ -19,8 +21,8 @@
 // ns_per_particle; for the copies (upload, download, regionUpload) bytes_per_second and
 // event_GB_per_s (the bytes over the summed event time); wall_us, the host's time for a call
 // (the host's memcpy into the stages, the launch and, for download, estimate and regionUpload, the
-// wait). The host map is page-locked once (cudaHostRegister) before the timed calls, as a run's
-// is. Only with a CUDA device.
+// wait). A pinned host map is page-locked once (cudaHostRegister) before the timed calls, as a
+// run's is. Only with a CUDA device.
 #include <benchmark/benchmark.h>
 
 #ifdef SLAMPERF_HAVE_CUDA
@@ -135,7 +137,8 @@ struct Filter {
   HostMap map;  // a copy per filter: each holds its own page-locking (map.h's HostPin)
   std::unique_ptr<KernelTimer> timer;
 
-  Filter(int n, PfMapRead read) : kernels(makePfSlamKernels(PfSlamOptions{"", read})), map(sharedMap()) {
+  Filter(int n, PfMapRead read, bool pinned = true)
+      : kernels(makePfSlamKernels(PfSlamOptions{"", read, pinned})), map(sharedMap()) {
     Device& d = kernels->device();
     particles = DeviceImage<float>(d, particlesSize(n));
     particles.upload(benchParticles(n).data());
@@ -221,8 +224,8 @@ void benchStep(benchmark::State& state, Kernel kernel, int n, PfMapRead read, bo
 
 // A changed box of `cells` x `cells` about the robot (as a cycle's mapUpdate returns), or the whole
 // map (cells = 0: map.upload=whole).
-void benchRegionUpload(benchmark::State& state, int cells, PfMapRead read) {
-  Filter f(1000, read);
+void benchRegionUpload(benchmark::State& state, int cells, PfMapRead read, bool pinned) {
+  Filter f(1000, read, pinned);
   const int cx = pf_cellIndex(f.map.grid, kRobot.x, kRobot.y) % kMapCells;
   const int cy = pf_cellIndex(f.map.grid, kRobot.x, kRobot.y) / kMapCells;
   const CellBox box = cells == 0
@@ -257,12 +260,14 @@ const bool registered = [] {
   }
   add(fmt::format("cuda/pfslam/upload/{}", kBeams),
       [](benchmark::State& s) { benchStep(s, kUpload, 1000, PfMapRead::texture, false); });
-  for (const PfMapRead read : {PfMapRead::texture, PfMapRead::global}) {
-    add(fmt::format("cuda/pfslam/regionUpload/200x200/{}", nameOf(read)),
-        [=](benchmark::State& s) { benchRegionUpload(s, 200, read); });
-    add(fmt::format("cuda/pfslam/regionUpload/{}x{}/{}", kMapCells, kMapCells, nameOf(read)),
-        [=](benchmark::State& s) { benchRegionUpload(s, 0, read); });
-  }
+  for (const PfMapRead read : {PfMapRead::texture, PfMapRead::global})
+    for (const bool pinned : {true, false}) {
+      const char* memory = pinned ? "pinned" : "pageable";
+      add(fmt::format("cuda/pfslam/regionUpload/200x200/{}/{}", nameOf(read), memory),
+          [=](benchmark::State& s) { benchRegionUpload(s, 200, read, pinned); });
+      add(fmt::format("cuda/pfslam/regionUpload/{}x{}/{}/{}", kMapCells, kMapCells, nameOf(read), memory),
+          [=](benchmark::State& s) { benchRegionUpload(s, 0, read, pinned); });
+    }
   return true;
 }();
 

@@ -282,24 +282,27 @@ TEST_P(PfSlamCudaMapRead, RegionUploadCopiesItsBoxThenWeightReadsIt) {
 
 // The host map's memory is page-locked once and the hold goes with the map: a map freed and another
 // allocated (likely at the same address) is copied from its own pages, and copies of a map hold their
-// own. A map of another size gets a fresh device copy.
+// own. A map of another size gets a fresh device copy. And the same from pageable memory
+// (PfSlamOptions::pinHostMap false: the driver stages the copies).
 TEST_P(PfSlamCudaMapRead, EachHostMapIsCopiedFromItsOwnMemory) {
   SKIP_WITHOUT_CUDA_DEVICE();
-  const auto k = cudaKernels(GetParam());
   const int n = 1000;
   const std::vector<float2> scan = randomBeams(rng_, 180);
-  for (const int w : {400, 400, 401}) {  // 400 x 300 x 4 bytes: large enough for its own mmap
-    SCOPED_TRACE(fmt::format("a map {} cells wide", w));
-    HostMap map = randomMap(rng_, w, 300);
-    map.grid = PfGrid{-8, -6, 0.05f, w, 300, -1};
-    const HostMap copy = map;
-    for (const HostMap* m : {static_cast<const HostMap*>(&map), &copy}) {
-      k->regionUpload(*m, wholeOf(*m));
-      const std::vector<float> particles = particlesOver(rng_, m->grid, n), logWeight = randomLogWeights(rng_, n);
-      Buffers b = upload(*k, particles, logWeight, scan);
-      k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), m->grid);
-      EXPECT_TRUE(
-          sameBits(referenceWeight(logWeight, particles, scan, m->score, m->grid), downloadWeights(*k, b.logWeight)));
+  for (const bool pinned : {true, false}) {
+    const auto k = cuda::makePfSlamKernels({"", GetParam(), pinned});
+    for (const int w : {400, 400, 401}) {  // 400 x 300 x 4 bytes: large enough for its own mmap
+      SCOPED_TRACE(fmt::format("a map {} cells wide, {}", w, pinned ? "page-locked" : "pageable"));
+      HostMap map = randomMap(rng_, w, 300);
+      map.grid = PfGrid{-8, -6, 0.05f, w, 300, -1};
+      const HostMap copy = map;
+      for (const HostMap* m : {static_cast<const HostMap*>(&map), &copy}) {
+        k->regionUpload(*m, wholeOf(*m));
+        const std::vector<float> particles = particlesOver(rng_, m->grid, n), logWeight = randomLogWeights(rng_, n);
+        Buffers b = upload(*k, particles, logWeight, scan);
+        k->weight(b.logWeight, b.particles, b.beams, int(scan.size()), m->grid);
+        EXPECT_TRUE(
+            sameBits(referenceWeight(logWeight, particles, scan, m->score, m->grid), downloadWeights(*k, b.logWeight)));
+      }
     }
   }
 }

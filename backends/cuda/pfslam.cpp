@@ -133,14 +133,15 @@ class DeviceScoreMap {
 
 class CudaPfSlamKernels final : public pfslam::Kernels {
  public:
-  CudaPfSlamKernels(int device, const PfKernelTable& table, PfMapRead mapRead)
+  CudaPfSlamKernels(int device, const PfKernelTable& table, const PfSlamOptions& options)
       : context_(std::make_shared<Context>(device)),
         table_(table),
-        mapRead_(mapRead),
+        mapRead_(options.mapRead),
+        pinHostMap_(options.pinHostMap),
         beamStage_(context_, "upload (pinned staging)"),
         ancestorStage_(context_, "resample (pinned staging)"),
         weightStage_(context_, "download (pinned staging)"),
-        map_(context_, mapRead) {
+        map_(context_, options.mapRead) {
     const rt::DeviceProperties& p = context_->properties();
     try {
       rt::checkLaunch(table.probe(), fmt::format("loading the kernels on device {} ({})", device, describeDevice(p)));
@@ -152,7 +153,7 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
     }
     device_ = std::make_unique<CudaDevice>(
         context_, kernelNames(pfslam::kKernels),
-        fmt::format("{}, score map read {}", table.variant, kPfMapReadNames[int(mapRead)]));
+        fmt::format("{}, score map read {}", table.variant, kPfMapReadNames[int(mapRead_)]));
     context_->makeCurrent();
     mapCopied_ = rt::createEvent(false, "regionUpload");
     partials_ = DeviceMemory(context_, sizeof(double) * kPfMaxReduceBlocks * kPfEstimateSums, "estimate");
@@ -252,11 +253,12 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
   // The map's score page-locked once, held by the map itself (map.h's HostPin): released with it, or
   // here when its score has moved.
   void pin(const HostMap& map) {
+    if (!pinHostMap_) return;
     HostPin& held = map.scorePin;
     const size_t bytes = sizeof(float) * map.score.size();
     if (held.release && held.pointer == map.score.data() && held.bytes == bytes) return;
     if (refusedPin_ == map.score.data()) return;  // pageable copies, without asking again each cycle
-    held = HostPin();  // the old hold released (a move)
+    held = HostPin();                             // the old hold released (a move)
     void* pointer = const_cast<float*>(map.score.data());
     if (!rt::registerHost(pointer, bytes)) {
       refusedPin_ = pointer;
@@ -291,6 +293,7 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
   std::shared_ptr<const Context> context_;
   const PfKernelTable& table_;
   PfMapRead mapRead_;
+  bool pinHostMap_;
   std::unique_ptr<CudaDevice> device_;
   PinnedStage beamStage_, ancestorStage_, weightStage_;
   DeviceMemory ancestorsDevice_, gathered_;
@@ -305,7 +308,7 @@ class CudaPfSlamKernels final : public pfslam::Kernels {
 
 std::unique_ptr<pfslam::Kernels> makePfSlamKernels(const PfSlamOptions& options) {
   const int device = selectDevice(options.device);
-  return std::make_unique<CudaPfSlamKernels>(device, exactPfSlamKernels(), options.mapRead);
+  return std::make_unique<CudaPfSlamKernels>(device, exactPfSlamKernels(), options);
 }
 
 std::unique_ptr<pfslam::Kernels> makePfSlamKernels(const ParamSet& params) {

@@ -22,6 +22,9 @@ inline constexpr const char* kPfMapReadNames[] = {"texture", "global"};
 struct PfSlamOptions {
   std::string device;  // as the `device` parameter: empty, an index, or part of a name
   PfMapRead mapRead = PfMapRead::texture;
+  // regionUpload copies from the host map page-locked (cudaHostRegister, once) or, false, from
+  // pageable memory, through the driver's staging (the benchmarks compare the two).
+  bool pinHostMap = true;
 };
 
 // Throws slamperf::Error when there is no device or none matches `device` (listing the devices).
