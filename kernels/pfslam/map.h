@@ -54,8 +54,8 @@ struct CellBox {
 // would let a later allocation at the same address be copied from the old pages); a copy of the
 // map starts without one (its memory is its own), a moved map keeps it.
 struct HostPin {
-  std::shared_ptr<void> release;     // runs the backend's release when the last holder goes
-  const void* pointer = nullptr;     // the memory held (score.data() when it was taken)
+  std::shared_ptr<void> release;  // runs the backend's release when the last holder goes
+  const void* pointer = nullptr;  // the memory held (score.data() when it was taken)
   size_t bytes = 0;
   HostPin() = default;
   HostPin(const HostPin&) {}
