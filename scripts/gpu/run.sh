@@ -17,11 +17,15 @@
 #                        compute_size_ratio 2 and 1
 #             ncu        DRAM bytes of integrate (culled and sweep) and raycast from the hardware
 #                        counters
-#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes; and
-#                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction
+#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes;
+#                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction; and
+#                        bench_pfslam_cuda: pfslam's steps, weight by cuda.map_read, regionUpload
 #             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
 #                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device, tracking-persistent),
 #                        opencl, openmp and cpp
+#             pfslam     slamperf run pfslam on synthetic:office (no files): cuda with each
+#                        cuda.map_read and map.upload, openmp and cpp, at 1,000 particles; cuda and
+#                        openmp at 10,000 and 100,000 too
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
 #                        builds the baseline, then the bench filter SLAMPERF_GPU_COMPARE_FILTER
@@ -105,7 +109,7 @@ esac
 data=${1:-./shared-data}
 [ $# -gt 0 ] && shift
 stages=("$@")
-[ ${#stages[@]} -eq 0 ] && stages=(info build test sanitize runs ncu bench dnaslam baselines table)
+[ ${#stages[@]} -eq 0 ] && stages=(info build test sanitize runs ncu bench dnaslam pfslam baselines table)
 data=$(realpath -m "$data")
 build=${SLAMPERF_GPU_BUILD:-build/gpu}
 results=$root/build/gpu-results
@@ -154,7 +158,7 @@ benchbin=$build/bench/slamperf_bench
 # The CUDA tests (kernel by kernel against cpp, and test_cuda.cpp), less the 100-frame run, which
 # the sanitizers would make slow.
 # SLAMPERF_GPU_SANITIZE_FILTER narrows them for the sanitizers (a gtest filter).
-cuda_tests=${SLAMPERF_GPU_SANITIZE_FILTER:-'Cuda*:*KFusionBackendTest.*/cuda:-CudaPipeline.SyntheticRoom*'}
+cuda_tests=${SLAMPERF_GPU_SANITIZE_FILTER:-'Cuda*:*KFusionBackendTest.*/cuda:*PfSlamCuda*:-CudaPipeline.SyntheticRoom*:*SyntheticOffice*'}
 
 # ---- stages -------------------------------------------------------------------------------------------
 
@@ -316,6 +320,26 @@ stage_dnaslam() {
     step "dnaslam-$name" 300 "$results/dnaslam-$name.log" "$bin" run dnaslam --backend "$backend" \
       --dataset "tum:$tum_rgbd" ${SLAMPERF_GPU_DNASLAM_FRAMES:+--frames $SLAMPERF_GPU_DNASLAM_FRAMES} \
       --out "$out" "${params[@]}"
+  done
+}
+
+# pfslam on synthetic:office (its 650 scans: a loop and back to the start) into runs-pfslam/<name>:
+# <backend>[-<map read>-<upload>]-<particles>. SLAMPERF_GPU_PFSLAM_PARTICLES narrows the larger counts.
+stage_pfslam() {
+  local run backend read upload particles out
+  local -a params runs=(cuda-texture-region-1000 cuda-global-region-1000 cuda-texture-whole-1000
+    cuda-global-whole-1000 openmp-1000 cpp-1000)
+  for particles in ${SLAMPERF_GPU_PFSLAM_PARTICLES:-10000 100000}; do
+    runs+=("cuda-texture-region-$particles" "openmp-$particles")
+  done
+  for run in "${runs[@]}"; do
+    IFS=- read -r backend read upload particles <<<"$run"
+    params=(--param "particles=${particles:-$read}")
+    [ "$backend" = cuda ] && params+=(--param "cuda.map_read=$read" --param "map.upload=$upload")
+    out=$results/runs-pfslam/$run
+    rm -rf "$out"
+    step "pfslam-$run" 300 "$results/pfslam-$run.log" "$bin" run pfslam --backend "$backend" \
+      --dataset synthetic:office --out "$out" "${params[@]}"
   done
 }
 
@@ -514,6 +538,35 @@ if bench:
             t = b.get("real_time", 0) * {"ns": 1e-3, "us": 1, "ms": 1e3}.get(b.get("time_unit", "us"), 1)
             print(f"  {n:56} " + (f"ERROR {b.get('error_message', '')}" if b.get("error_occurred") else f"{t:9.2f}"))
 
+pf = sorted(glob.glob(os.path.join(results, "runs-pfslam", "*", "summary.json")))
+if pf:
+    kernels = ["motion", "upload", "weight", "download", "resample", "estimate", "mapUpdate", "regionUpload"]
+    print("\n==== slamperf run pfslam, synthetic:office: ms per cycle (computation mean, median; kernels' calls "
+          "added)")
+    print(f"  {'run':28} {'comp':>7} {'median':>7} " + " ".join(f"{k[:8]:>8}" for k in kernels) + f" {'ATE m':>7}")
+    for path in pf:
+        j = load(path)
+        if not j:
+            continue
+        cycles = max(j.get("frames", {}).get("measured", 0) or 0, 1)
+        comp = j.get("computation", {})
+        ate = j.get("accuracy", {}).get("ate", {})
+        per = [(j.get("kernels", {}).get(k, {}).get("total_ms") or 0) / cycles for k in kernels]
+        print(f"  {os.path.basename(os.path.dirname(path)):28} {comp.get('mean_ms', 0):7.3f} "
+              f"{comp.get('median_ms', 0):7.3f} " + " ".join(f"{v:8.4f}" for v in per) +
+              f" {ate.get('rmse_m', float('nan')):7.4f}" + ("" if j.get("status") == "complete" else f"  ({j.get('status')})"))
+    print("  the paper: regionUpload 0.8 ms for the changed box against 6 ms for the whole map")
+
+if bench:
+    rows = [b for b in bench.get("benchmarks", []) if b["name"].startswith("cuda/pfslam/")]
+    if rows:
+        print("\n==== bench_pfslam_cuda (events): us per call (copies: GB/s over the event time)")
+        for b in rows:
+            n = b["name"].split("/iterations:")[0].split("/manual_time")[0]
+            t = b.get("real_time", 0) * {"ns": 1e-3, "us": 1, "ms": 1e3}.get(b.get("time_unit", "us"), 1)
+            rate = f"  {b['event_GB_per_s']:7.2f} GB/s" if "event_GB_per_s" in b else ""
+            print(f"  {n:56} " + (f"ERROR {b.get('error_message', '')}" if b.get("error_occurred") else f"{t:9.2f}{rate}"))
+
 if bench:
     print(f"\n==== bench_cuda (events; copy bandwidth {copy or 0:.0f} GB/s read+written)")
     print(f"  {'benchmark':44} {'fps comp':>9} {'fps wall':>9} {'track ms':>8} {'1st ms':>7} "
@@ -542,9 +595,9 @@ PY
 
 for s in "${stages[@]}"; do
   case $s in
-    info | build | test | gputest | sanitize | runs | ncu | bench | dnaslam | baselines | compare | table) ;;
+    info | build | test | gputest | sanitize | runs | ncu | bench | dnaslam | pfslam | baselines | compare | table) ;;
     *)
-      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench dnaslam baselines compare" \
+      echo "unknown stage '$s' (stages: info build test gputest sanitize runs ncu bench dnaslam pfslam baselines compare" \
         "table)" >&2
       exit 2
       ;;
