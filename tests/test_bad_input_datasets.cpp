@@ -15,6 +15,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -614,7 +615,7 @@ TEST(BadInputCarmen, MalformedFlaserLinesNameTheLineAndTheReason) {
             at + "field 2 (n (the number of readings)) '200000' is not a whole number in [1, 100000]");
   EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "nan", "3"}, 0, 0, 0, 2)),
             at + "field 4 (a reading) 'nan' is not finite");
-  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, 1e999, 0, 2)),
+  EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, std::numeric_limits<double>::infinity(), 0, 2)),
             at + "field 7 (y) 'inf' is not finite");
   EXPECT_EQ(carmenErrorAtLine3(dir, flaserLine({"1", "2", "3"}, 0, 0, 0, 2).replace(13, 1, "1e999")),
             at + "field 5 (a reading) '1e999' is not finite");

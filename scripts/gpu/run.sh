@@ -17,15 +17,17 @@
 #                        compute_size_ratio 2 and 1
 #             ncu        DRAM bytes of integrate (culled and sweep) and raycast from the hardware
 #                        counters
-#             bench      bench_cuda: copy bandwidth, volume kernels, the ICP modes;
+#             bench      (SLAMPERF_GPU_BENCH_FILTER, default ^cuda/) bench_cuda: copy bandwidth,
+#                        volume kernels, the ICP modes;
 #                        bench_dnaslam_cuda: dnaslam's kernels, each reduction by cuda.reduction; and
 #                        bench_pfslam_cuda: pfslam's steps, weight by cuda.map_read, regionUpload
 #             dnaslam    slamperf run dnaslam on the RGB-D copy's frames: cuda with every
 #                        cuda.reduction, each cuda.tracking (tracking-host, tracking-device, tracking-persistent),
 #                        opencl, openmp and cpp
 #             pfslam     slamperf run pfslam on synthetic:office (no files): cuda with each
-#                        cuda.map_read and map.upload, openmp and cpp, at 1,000 particles; cuda and
-#                        openmp at 10,000 and 100,000 too
+#                        cuda.map_read and map.upload, opencl, openmp and cpp, at 1,000 particles;
+#                        cuda (both reads), opencl and openmp at 10,000 and 100,000 too; and cuda and
+#                        openmp on carmen intel at 10,000 when the data folder has it
 #             baselines  slamperf run with cpp at ratio 2 (and 1 with SLAMPERF_CPP_RATIO1=1: slow)
 #             compare    the working tree against a baseline tree (--pack-baseline) on the same card:
 #                        builds the baseline, then the bench filter SLAMPERF_GPU_COMPARE_FILTER
@@ -87,6 +89,10 @@ pack_data() {
     rm "$rgbd/$list.list"
   done
   cp "$from/groundtruth.txt" "$rgbd/"
+  # pfslam's: the Intel lab's corrected CARMEN log (450 KB), when the source has it.
+  if [ -f "$source/carmen/intel-corrected.log.gz" ]; then
+    mkdir -p "$dest/carmen" && cp "$source/carmen/intel-corrected.log.gz" "$dest/carmen/"
+  fi
   echo "pack-data: $to: $(grep -vc '^#' "$to/depth.txt") depth frames; $rgbd: $(grep -vc '^#' "$rgbd/rgb.txt")" \
     "RGB-D frames; $(du -sh "$dest" | cut -f1) in all"
   echo "pack-data: carry '$dest' with the run (git ignores /shared-data/)"
@@ -293,7 +299,7 @@ stage_ncu() {
 
 # The CUDA benchmarks: copy bandwidth, integrate/raycast traffic, the ICP modes (bench_cuda.cpp).
 stage_bench() {
-  step bench-cuda 540 "$results/bench-cuda.log" "$benchbin" --benchmark_filter='^cuda/' \
+  step bench-cuda 540 "$results/bench-cuda.log" "$benchbin" --benchmark_filter="${SLAMPERF_GPU_BENCH_FILTER:-^cuda/}" \
     --benchmark_out="$results/bench-cuda.json" --benchmark_out_format=json
 }
 
@@ -328,9 +334,9 @@ stage_dnaslam() {
 stage_pfslam() {
   local run backend read upload particles out
   local -a params runs=(cuda-texture-region-1000 cuda-global-region-1000 cuda-texture-whole-1000
-    cuda-global-whole-1000 openmp-1000 cpp-1000)
+    cuda-global-whole-1000 opencl-1000 openmp-1000 cpp-1000)
   for particles in ${SLAMPERF_GPU_PFSLAM_PARTICLES:-10000 100000}; do
-    runs+=("cuda-texture-region-$particles" "openmp-$particles")
+    runs+=("cuda-texture-region-$particles" "cuda-global-region-$particles" "opencl-$particles" "openmp-$particles")
   done
   for run in "${runs[@]}"; do
     IFS=- read -r backend read upload particles <<<"$run"
@@ -340,6 +346,15 @@ stage_pfslam() {
     rm -rf "$out"
     step "pfslam-$run" 300 "$results/pfslam-$run.log" "$bin" run pfslam --backend "$backend" \
       --dataset synthetic:office --out "$out" "${params[@]}"
+  done
+  # The Intel lab's corrected log, with the default 5% odometry noise, when the data folder has it.
+  local intel=$data/carmen/intel-corrected.log.gz
+  [ -f "$intel" ] || { echo "no $intel: the carmen runs skipped"; return 0; }
+  for run in cuda-10000 openmp-10000; do
+    out=$results/runs-pfslam/intel-$run
+    rm -rf "$out"
+    step "pfslam-intel-$run" 300 "$results/pfslam-intel-$run.log" "$bin" run pfslam --backend "${run%-*}" \
+      --dataset "carmen:$intel" --param "particles=${run#*-}" --out "$out"
   done
 }
 
