@@ -355,6 +355,12 @@ Queue::~Queue() {
   clReleaseCommandQueue(queue_);
 }
 
+cl_event* Queue::event() {
+  if (!recorder_) return nullptr;
+  recorder_->commandStarts();
+  return &pending_;
+}
+
 void Queue::enqueued() {
   if (recorder_ && pending_) recorder_->record(pending_);
   pending_ = nullptr;
@@ -438,8 +444,18 @@ void Timer::begin(int kernel) {
     queue_->setRecorder(this);
   current_ = kernel;
   eventsAtBegin_ = events_.size();
+  hostLeadMs_ = 0;
+  leadTaken_ = false;
   start_ = std::chrono::steady_clock::now();
 }
+
+void Timer::commandStarts() {
+  if (leadTaken_) return;
+  leadTaken_ = true;
+  hostLeadMs_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+}
+
+void Timer::record(cl_event event) { events_.push_back({current_, event}); }
 
 void Timer::end(int kernel) {
   if (mode_ == TimingMode::sync)
@@ -449,6 +465,8 @@ void Timer::end(int kernel) {
   if (mode_ == TimingMode::sync || events_.size() == eventsAtBegin_)
     ms_[kernel] +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+  else
+    ms_[kernel] += hostLeadMs_;
   ++calls_[kernel];
   current_ = -1;
 }

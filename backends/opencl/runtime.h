@@ -130,8 +130,9 @@ class Queue {
   Queue& operator=(const Queue&) = delete;
   cl_command_queue get() const { return queue_; }
   const Context& context() const { return *context_; }
-  // Where an enqueue call should put its event: a slot when a timer records, else nullptr.
-  cl_event* event() { return recorder_ ? &pending_ : nullptr; }
+  // Where an enqueue call should put its event: a slot when a timer records, else nullptr. Called
+  // as the enqueue's argument, so before the command is enqueued (the timer notes the time).
+  cl_event* event();
   // Hands the event an enqueue call just produced to the recording timer.
   void enqueued();
   void finish();
@@ -165,7 +166,10 @@ inline cl_mem memOf(const Buffer& buffer) { return static_cast<const DeviceBuffe
 // Kernel times from profiling events (events mode: recorded per command, read in collect()
 // after one wait for the frame's last event), or from the host clock around a finish of the
 // queue after each kernel (sync mode). A kernel call that enqueues nothing (the host-side solve)
-// is timed with the host clock in either mode.
+// is timed with the host clock in either mode; one that works on the host before its first
+// command (pfslam's resample picks the ancestors, then gathers on the device) adds that lead,
+// by the host clock, to its commands' times, as a CUDA event recorded before the host work
+// counts it.
 class Timer final : public KernelTimer {
  public:
   Timer(std::shared_ptr<Queue> queue, int kernels, TimingMode mode);
@@ -178,7 +182,9 @@ class Timer final : public KernelTimer {
     calls_.at(size_t(kernel)) += calls;
   }
   TimingMode mode() const override { return mode_; }
-  void record(cl_event event) { events_.push_back({current_, event}); }
+  // A command is about to be enqueued; then its event.
+  void commandStarts();
+  void record(cl_event event);
 
  private:
   struct Recorded {
@@ -194,6 +200,8 @@ class Timer final : public KernelTimer {
   int current_ = -1;
   size_t eventsAtBegin_ = 0;
   std::chrono::steady_clock::time_point start_;
+  double hostLeadMs_ = 0;  // the current call's host time before its first command
+  bool leadTaken_ = false;
 };
 
 class OpenCLDevice final : public Device {
