@@ -4,7 +4,7 @@
 #include <cmath>
 #include <tuple>
 
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 
 #include "common/error.h"
@@ -93,65 +93,49 @@ std::vector<std::pair<size_t, size_t>> associate(const Trajectory& gt, const Tra
   return matches;
 }
 
+namespace {
+
+// The first `rows` coordinates of the point pairs as the columns of two matrices, after checking
+// that the lists pair up and hold at least `least` pairs ("<what> alignment: ...").
+void pairedColumns(const std::vector<Eigen::Vector3d>& source, const std::vector<Eigen::Vector3d>& target, int rows,
+                   size_t least, const char* what, Eigen::MatrixXd& s, Eigen::MatrixXd& t) {
+  if (source.size() != target.size())
+    throw Error(fmt::format("{} alignment: {} source points but {} target points", what, source.size(), target.size()));
+  if (source.size() < least)
+    throw Error(fmt::format("{} alignment needs at least {} point pairs, got {}", what, least, source.size()));
+  s.resize(rows, Eigen::Index(source.size()));
+  t.resize(rows, Eigen::Index(source.size()));
+  for (size_t k = 0; k < source.size(); ++k) {
+    s.col(Eigen::Index(k)) = source[k].head(rows);
+    t.col(Eigen::Index(k)) = target[k].head(rows);
+  }
+}
+
+}  // namespace
+
+// Eigen's umeyama (Umeyama 1991: the SVD of the centred points' cross-covariance, with the sign of
+// the smallest singular value's axis flipped where U V^T would be a reflection), without scale.
 Eigen::Isometry3d rigidAlignment(const std::vector<Eigen::Vector3d>& source,
                                  const std::vector<Eigen::Vector3d>& target) {
-  if (source.size() != target.size()) {
-    throw Error(fmt::format("rigid alignment: {} source points but {} target points", source.size(),
-                            target.size()));
-  }
-  if (source.size() < 3) {
-    throw Error(fmt::format("rigid alignment needs at least 3 point pairs, got {}", source.size()));
-  }
-  const double n = static_cast<double>(source.size());
-  Eigen::Vector3d sourceMean = Eigen::Vector3d::Zero(), targetMean = Eigen::Vector3d::Zero();
-  for (size_t k = 0; k < source.size(); ++k) {
-    sourceMean += source[k];
-    targetMean += target[k];
-  }
-  sourceMean /= n;
-  targetMean /= n;
-  // Cross-covariance of the centred point sets; the best rotation maximises trace(R^T W).
-  Eigen::Matrix3d crossCovariance = Eigen::Matrix3d::Zero();
-  for (size_t k = 0; k < source.size(); ++k) {
-    crossCovariance += (target[k] - targetMean) * (source[k] - sourceMean).transpose();
-  }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(crossCovariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Matrix3d& u = svd.matrixU();
-  const Eigen::Matrix3d& v = svd.matrixV();
-  // U V^T may be a reflection (det -1) for noisy or planar data; flipping the axis of the smallest
-  // singular value gives the best proper rotation instead (Umeyama 1991).
-  Eigen::Vector3d signs(1, 1, u.determinant() * v.determinant() < 0 ? -1 : 1);
-  Eigen::Isometry3d alignment = Eigen::Isometry3d::Identity();
-  alignment.linear() = u * signs.asDiagonal() * v.transpose();
-  alignment.translation() = targetMean - alignment.linear() * sourceMean;
+  Eigen::MatrixXd s, t;
+  pairedColumns(source, target, 3, 3, "rigid", s, t);
+  Eigen::Isometry3d alignment;
+  alignment.matrix() = Eigen::umeyama(s, t, false);
   return alignment;
 }
 
+// The same problem in x and y (umeyama over the points' first two coordinates); z moves by the
+// mean difference.
 Eigen::Isometry3d planarAlignment(const std::vector<Eigen::Vector3d>& source,
                                   const std::vector<Eigen::Vector3d>& target) {
-  if (source.size() != target.size())
-    throw Error(fmt::format("planar alignment: {} source points but {} target points", source.size(), target.size()));
-  if (source.size() < 2)
-    throw Error(fmt::format("planar alignment needs at least 2 point pairs, got {}", source.size()));
-  const double n = static_cast<double>(source.size());
-  Eigen::Vector3d sourceMean = Eigen::Vector3d::Zero(), targetMean = Eigen::Vector3d::Zero();
-  for (size_t k = 0; k < source.size(); ++k) {
-    sourceMean += source[k];
-    targetMean += target[k];
-  }
-  sourceMean /= n;
-  targetMean /= n;
-  // The angle maximising sum t_k . R s_k over the centred points: atan2 of the summed cross and dot
-  // products.
-  double cross = 0, dot = 0;
-  for (size_t k = 0; k < source.size(); ++k) {
-    const Eigen::Vector3d s = source[k] - sourceMean, t = target[k] - targetMean;
-    cross += s.x() * t.y() - s.y() * t.x();
-    dot += s.x() * t.x() + s.y() * t.y();
-  }
+  Eigen::MatrixXd s, t;
+  pairedColumns(source, target, 2, 2, "planar", s, t);
+  const Eigen::Matrix3d plane = Eigen::umeyama(s, t, false);
+  double dz = 0;
+  for (size_t k = 0; k < source.size(); ++k) dz += target[k].z() - source[k].z();
   Eigen::Isometry3d alignment = Eigen::Isometry3d::Identity();
-  alignment.linear() = Eigen::AngleAxisd(std::atan2(cross, dot), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  alignment.translation() = targetMean - alignment.linear() * sourceMean;
+  alignment.linear().topLeftCorner<2, 2>() = plane.topLeftCorner<2, 2>();
+  alignment.translation() << plane(0, 2), plane(1, 2), dz / double(source.size());
   return alignment;
 }
 

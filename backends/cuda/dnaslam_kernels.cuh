@@ -676,19 +676,7 @@ DnaLaunchResult launchTrackUpdate(rt::Stream s, DnaTrackState* state, DnaTrackSt
 }
 
 DnaLaunchResult trackFrameBlocks(unsigned largestPixels, unsigned& blocks) {
-  int device = 0, multiprocessors = 0, cooperative = 0, perMultiprocessor = 0;
-  if (const cudaError_t e = cudaGetDevice(&device)) return int(e);
-  if (const cudaError_t e = cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device))
-    return int(e);
-  if (const cudaError_t e = cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, device))
-    return int(e);
-  if (const cudaError_t e =
-          cudaOccupancyMaxActiveBlocksPerMultiprocessor(&perMultiprocessor, trackFrameKernel, kDnaReduceThreads, 0))
-    return int(e);
-  if (!cooperative || perMultiprocessor < 1) return int(cudaErrorCooperativeLaunchTooLarge);
-  const unsigned needed = (largestPixels + kDnaReduceThreads - 1) / kDnaReduceThreads;
-  blocks = needed < unsigned(multiprocessors) ? (needed < 1 ? 1 : needed) : unsigned(multiprocessors);
-  return 0;
+  return cooperativeBlocks(trackFrameKernel, kDnaReduceThreads, largestPixels, blocks);
 }
 
 DnaLaunchResult launchTrackFrame(rt::Stream s, const DnaTrackFrameArgs& args, DnaTrackState* state) {

@@ -529,22 +529,8 @@ LaunchResult launchIcpTrackReduceSolve(rt::Stream s, const IcpTrackArgs& a, IcpD
   return launched();
 }
 
-// A block per SM, or fewer when the finest level has fewer pixels than the SMs' threads: each
-// block adds every partial, so fewer, larger blocks keep that short.
 LaunchResult icpFrameBlocks(unsigned largestLevelPixels, unsigned& blocks) {
-  int device = 0, multiprocessors = 0, cooperative = 0, perMultiprocessor = 0;
-  if (const cudaError_t e = cudaGetDevice(&device)) return int(e);
-  if (const cudaError_t e = cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device))
-    return int(e);
-  if (const cudaError_t e = cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, device))
-    return int(e);
-  if (const cudaError_t e =
-          cudaOccupancyMaxActiveBlocksPerMultiprocessor(&perMultiprocessor, icpFrameKernel, kIcpFrameThreads, 0))
-    return int(e);
-  if (!cooperative || perMultiprocessor < 1) return int(cudaErrorCooperativeLaunchTooLarge);
-  const unsigned needed = (largestLevelPixels + kIcpFrameThreads - 1) / kIcpFrameThreads;
-  blocks = needed < unsigned(multiprocessors) ? (needed < 1 ? 1 : needed) : unsigned(multiprocessors);
-  return 0;
+  return cooperativeBlocks(icpFrameKernel, kIcpFrameThreads, largestLevelPixels, blocks);
 }
 
 LaunchResult launchIcpFrame(rt::Stream s, const IcpFrameArgs& args, IcpDeviceState* state) {

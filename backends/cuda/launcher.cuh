@@ -48,4 +48,24 @@ int launchOverCount(rt::Stream s, unsigned count, unsigned threads, void (*kerne
   return launched();
 }
 
+// The grid of a cooperative launch of `kernel` in blocks of `threads`, over `items` elements a
+// thread each: a block per multiprocessor, or fewer when the items fill fewer (every block adds
+// every block's partial sums, so fewer, larger blocks keep that short). 0, or the cudaError_t:
+// cudaErrorCooperativeLaunchTooLarge when the device cannot launch it cooperatively.
+template <class Kernel>
+int cooperativeBlocks(Kernel kernel, int threads, unsigned items, unsigned& blocks) {
+  int device = 0, multiprocessors = 0, cooperative = 0, perMultiprocessor = 0;
+  if (const cudaError_t e = cudaGetDevice(&device)) return int(e);
+  if (const cudaError_t e = cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device))
+    return int(e);
+  if (const cudaError_t e = cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, device))
+    return int(e);
+  if (const cudaError_t e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&perMultiprocessor, kernel, threads, 0))
+    return int(e);
+  if (!cooperative || perMultiprocessor < 1) return int(cudaErrorCooperativeLaunchTooLarge);
+  const unsigned needed = (items + unsigned(threads) - 1) / unsigned(threads);
+  blocks = needed < unsigned(multiprocessors) ? (needed < 1 ? 1 : needed) : unsigned(multiprocessors);
+  return 0;
+}
+
 }  // namespace slamperf::cuda
