@@ -272,11 +272,10 @@ TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnTheSyntheticFrame) {
 // Random inputs reach the corners realistic ones may not: wide bilateral taps with small sigmas
 // (spatial weights down to 2^-60), far depth beside dropouts, rejection codes of every kind,
 // rays that start in, end in or miss the volume.
-TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnRandomInputs) {
-  Kernels& k = *k_;
-  const Camera camera = randomCamera(rng_, {uint32_t(uniformInt(rng_, 40, 160)), 90});
+void expectNoDenormalsOnRandomInputs(Kernels& k, Rng& rng) {
+  const Camera camera = randomCamera(rng, {uint32_t(uniformInt(rng, 40, 160)), 90});
   const uint2 size = camera.size;
-  const DeviceImage<float> depth = uploaded(k, randomSceneDepth(rng_, camera, 0.2), size);
+  const DeviceImage<float> depth = uploaded(k, randomSceneDepth(rng, camera, 0.2), size);
   DeviceImage<float> filtered(k.device(), size);
   for (int radius : {1, 4, 8})
     for (float sigmaPixels : {0.3f, 1.0f, 6.0f}) {
@@ -287,10 +286,10 @@ TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnRandomInputs) {
             << fmt::format("radius {}, sigma {} px, {} m", radius, sigmaPixels, sigmaRange);
     }
 
-  const DeviceImage<TrackData> track = uploaded(k, randomTrackData(rng_, size, 0.5, true), size);
+  const DeviceImage<TrackData> track = uploaded(k, randomTrackData(rng, size, 0.5, true), size);
   EXPECT_TRUE(noDenormals("reduce", [&] { k.reduce(track, size); }));
 
-  const RandomVolume v = randomVolume(rng_);
+  const RandomVolume v = randomVolume(rng);
   DeviceVolume volume = uploadedVolume(k, v.voxels, v.geometry);
   DeviceImage<float3> vertex(k.device(), size), normal(k.device(), size);
   DeviceImage<uchar4> render(k.device(), size);
@@ -301,6 +300,17 @@ TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnRandomInputs) {
   }));
   EXPECT_TRUE(noDenormals("raycast", [&] { k.raycast(vertex, normal, volume, view, p); }));
   EXPECT_TRUE(noDenormals("renderVolume", [&] { k.renderVolume(render, volume, view, p, make3(0, 0, -1), make3(0.1f)); }));
+}
+
+TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnRandomInputs) { expectNoDenormalsOnRandomInputs(*k_, rng_); }
+
+// The inputs of a seed that once failed, replayed every run: a 40-pixel-wide image whose blocks of
+// rays end in lanes past the row's end while others still march. With AVX-512, the coarse march
+// loaded a ray's state only where t < tFar (merge-masking), and its other lanes computed the
+// sample point from leftover integer bits (math.h, RayMarch).
+TEST_F(KFusionCpuDenormals, NoKernelTouchesADenormalOnARecordedFailure) {
+  Rng rng(15626488509427114484ull);
+  expectNoDenormalsOnRandomInputs(*k_, rng);
 }
 #else
 TEST(KFusionCpuDenormals, NeedsX86) { GTEST_SKIP() << "the denormal checks read the x86 MXCSR"; }

@@ -355,6 +355,11 @@ SLAMPERF_HD float fmaxSelect(float a, float b) { return (a > b) | (b != b) ? a :
 // step and walks one voxel at a time on the trilinear field, so the crossing is found as finely as
 // SLAMBench's all-trilinear march finds it. raycastRay runs the phases one after another; the
 // step functions take the state as scalars, so that CPU loops can run many rays in SIMD lanes.
+// Those loops step every lane, ended rays too, and keep only the results of the lanes in the
+// phase; so each step samples the volume before any early return (at marchPoint, finite for an
+// ended ray). A sample taken only after a test makes GCC load the ray's state under that test's
+// mask with AVX-512 merge-masking: the lanes that fail it then compute on a register's leftovers,
+// integer bits among them, which are denormal operands (a microcode assist each on Intel CPUs).
 struct RayMarch {
   enum Phase : int { kCoarse, kBackUp, kFine, kHit, kMiss };
   float3 o, d;        // origin and direction in voxel units
@@ -365,6 +370,11 @@ struct RayMarch {
   float stepSize;     // the fine march's last step
   int phase;
 };
+
+// The point at t along a march (origin o, direction d, voxel units) where the sample counts, else
+// the origin: a finite point for the discarded sample of an ended ray (whose t may be infinite
+// after a miss).
+SLAMPERF_HD float3 marchPoint(float3 o, float3 d, float t, bool counts) { return o + d * (counts ? t : 0.0f); }
 
 // The march's start: kCoarse, or kMiss when the ray misses the volume or starts inside or behind a
 // surface.
@@ -392,8 +402,8 @@ SLAMPERF_HD RayMarch rayStart(const VolumeView& v, float3 origin, float3 directi
 // phase: kCoarse, kBackUp (a surface is near) or kMiss (t is past tFar).
 SLAMPERF_HD int coarseStep(const VolumeView& v, float3 o, float3 d, float tFar, float& t, float& lastStep,
                            const RaycastParams& p) {
+  const float f = nearestVoxel(v, marchPoint(o, d, t, t < tFar));
   if (!(t < tFar)) return RayMarch::kMiss;
-  const float f = nearestVoxel(v, o + d * t);
   if (!(f >= 0.8f)) return RayMarch::kBackUp;
   // A saturated voxel (TSDF 1) has no surface within mu: step mu there, 0.75 mu elsewhere.
   lastStep = f >= 1.0f ? p.mu : p.largeStep;
@@ -404,10 +414,12 @@ SLAMPERF_HD int coarseStep(const VolumeView& v, float3 o, float3 d, float tFar, 
 // From kBackUp to kFine: one large step back (none from the start) and the fine march's first step.
 SLAMPERF_HD void backUp(const VolumeView& v, float3 o, float3 d, float tNear, float lastStep, float& t, float& fT,
                         float& fTT, float& stepSize, const RaycastParams& p) {
-  if (t > tNear) {
-    t = fmaxSelect(t - lastStep, tNear);
-    fT = interpVoxel(v, o + d * t);
-  }
+  // The step back is taken unless the march is at its start (t > tNear, so t is finite).
+  const bool stepsBack = t > tNear;
+  const float tBack = fmaxSelect(t - lastStep, tNear);
+  const float fBack = interpVoxel(v, marchPoint(o, d, tBack, stepsBack));
+  t = stepsBack ? tBack : t;
+  fT = stepsBack ? fBack : fT;
   // Near a surface the TSDF says how far it is (about f * mu along the normal, no less along the
   // ray): step half that, but at least one voxel, so the last two samples bracket the crossing
   // at most one voxel apart.
@@ -421,8 +433,9 @@ SLAMPERF_HD void backUp(const VolumeView& v, float3 o, float3 d, float tNear, fl
 // onto a negative sample) or kMiss (t is past tFar).
 SLAMPERF_HD int fineStep(const VolumeView& v, float3 o, float3 d, float tFar, float& t, float& fT, float& fTT,
                          float& stepSize, const RaycastParams& p) {
+  const float f = interpVoxel(v, marchPoint(o, d, t, t < tFar));
   if (!(t < tFar)) return fTT < 0 ? RayMarch::kHit : RayMarch::kMiss;
-  fTT = interpVoxel(v, o + d * t);
+  fTT = f;
   if (fTT < 0) return RayMarch::kHit;
   fT = fTT;
   stepSize = fmaxSelect(p.step, 0.5f * fT * p.mu);
