@@ -12,9 +12,11 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 #include "cpp/host_device.h"
+#include "cpp/serial_loop.h"
 #include "pfslam/kernels.h"
 #include "pfslam/map.h"
 #include "pfslam/math.h"
@@ -126,7 +128,8 @@ class HostKernels : public Kernels {
   }
 
   CellBox runMapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model) override {
-    return updateMapWith(map, laser, scan, model, [this](int n, auto&& f) { loop_.forEach(n, f); });
+    return updateMapWith(
+        map, laser, scan, model, [this](int n, auto&& f) { loop_.forEach(n, f); }, kConcurrentLoop);
   }
 
   void runRegionUpload(const HostMap& map, const CellBox& box) override {
@@ -146,6 +149,8 @@ class HostKernels : public Kernels {
   static constexpr int kBlock = 256;
   static constexpr double kParallelNs = 50e3;
   static constexpr double kMotionNs = 80, kLookupNs = 1, kCopyNs = 2, kEstimateNs = 40;
+  // Only the serial loop runs the map update's items one after another (no atomics needed).
+  static constexpr bool kConcurrentLoop = !std::is_same_v<Loop, SerialLoop>;
   static int blocks(int n) { return (n + kBlock - 1) / kBlock; }
   template <class F>
   void forEachBlock(int n, double nsPerParticle, F&& f) {

@@ -29,41 +29,8 @@ double likelihoodScore(const PfMapModel& m, double distance) {
          std::log(double(m.zHit) * std::exp(-d * d / (2.0 * double(m.sigma) * double(m.sigma))) + double(m.zRand));
 }
 
-// Felzenszwalb and Huttenlocher's 1D squared distance transform ("Distance transforms of sampled
-// functions", Theory of Computing 2012): d[q] = min over p of (q - p)^2 + f[p], the lower envelope
-// of the parabolas rooted at each p, in O(n). In double: f holds integers up to kNoOccupied.
-void distanceTransform1d(const float* f, int n, size_t stride, float* d) {
-  thread_local std::vector<int> roots;
-  thread_local std::vector<double> bounds, values;
-  roots.resize(size_t(n));
-  bounds.resize(size_t(n) + 1);
-  values.resize(size_t(n));
-  for (int q = 0; q < n; ++q) values[size_t(q)] = double(f[size_t(q) * stride]);
-  int k = 0;
-  roots[0] = 0;
-  bounds[0] = -INFINITY;
-  bounds[1] = INFINITY;
-  auto intersection = [&](int q, int p) {
-    return ((values[size_t(q)] + double(q) * q) - (values[size_t(p)] + double(p) * p)) / (2.0 * q - 2.0 * p);
-  };
-  for (int q = 1; q < n; ++q) {
-    double s = intersection(q, roots[size_t(k)]);
-    while (s <= bounds[size_t(k)]) {
-      --k;
-      s = intersection(q, roots[size_t(k)]);
-    }
-    ++k;
-    roots[size_t(k)] = q;
-    bounds[size_t(k)] = s;
-    bounds[size_t(k) + 1] = INFINITY;
-  }
-  k = 0;
-  for (int q = 0; q < n; ++q) {
-    while (bounds[size_t(k) + 1] < q) ++k;
-    const int p = roots[size_t(k)];
-    d[size_t(q) * stride] = float(std::min(double(q - p) * (q - p) + values[size_t(p)], double(kNoOccupied)));
-  }
-}
+// A count of updateCounts: a beam through a cell, a beam ending in it on a hit.
+constexpr uint64_t kFreeCount = 1, kOccupiedCount = uint64_t(1) << 32;
 
 }  // namespace
 
@@ -82,8 +49,9 @@ HostMap makeHostMap(PfGrid grid, const PfMapModel& model) {
   return {grid, std::vector<float>(cells, 0.0f), std::vector<float>(cells, grid.outside)};
 }
 
-MapUpdate::MapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model)
-    : map_(map), model_(model) {
+MapUpdate::MapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model,
+                     bool concurrent)
+    : map_(map), model_(model), concurrent_(concurrent) {
   const PfGrid& g = map.grid;
   laserX_ = cellCoordinate(laser.x, g.originX, g.resolution);
   laserY_ = cellCoordinate(laser.y, g.originY, g.resolution);
@@ -102,105 +70,186 @@ MapUpdate::MapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, cons
     box = {std::min(box.x0, e.x), std::min(box.y0, e.y), std::max(box.x1, e.x + 1), std::max(box.y1, e.y + 1)};
   traced_ = grown(box, 0, g);
   if (traced_.empty()) traced_ = {};
-  counts_.assign(2 * size_t(traced_.x1 - traced_.x0) * size_t(traced_.y1 - traced_.y0), 0u);
-  rowFlips_.assign(size_t(tracedRows()), CellBox{INT_MAX, 0, INT_MIN, 0});
+  const size_t slots = size_t(traced_.x1 - traced_.x0) * size_t(traced_.y1 - traced_.y0);
+  if (map.updateCounts.size() < slots) map.updateCounts.resize(slots, 0);  // new slots are 0 too
+  flips_.assign(size_t(traced_.y1 - traced_.y0), Span{INT_MAX, INT_MIN});
 }
 
-void MapUpdate::countBeam(int beam) {
-  const Beam& end = ends_[size_t(beam)];
+template <class Cell>
+void MapUpdate::traceBeam(const Beam& end, Cell&& cell) const {
   const CellBox t = traced_;
+  const size_t width = size_t(t.x1 - t.x0);
+  auto inside = [&t](int x, int y) { return x >= t.x0 && x < t.x1 && y >= t.y0 && y < t.y1; };
+  auto slot = [&](int x, int y) { return size_t(x - t.x0) + width * size_t(y - t.y0); };
+  if (inside(laserX_, laserY_) && inside(end.x, end.y)) {
+    // The box holds both ends, so every cell between them (their Bresenham line stays in their box).
+    bresenham(laserX_, laserY_, end.x, end.y, [&](int x, int y) { cell(x, y, slot(x, y)); });
+    return;
+  }
   bool entered = false;
   bool done = false;
-  // A line leaves the (convex) grid at most once: past that, nothing is left to count.
+  // A line leaves the (convex) box at most once: past that, nothing is left to count.
   bresenham(laserX_, laserY_, end.x, end.y, [&](int x, int y) {
     if (done) return;
-    const bool inside = x >= t.x0 && x < t.x1 && y >= t.y0 && y < t.y1;
-    if (!inside) {
+    if (!inside(x, y)) {
       done = entered;
       return;
     }
     entered = true;
-    const bool occupied = end.hit && x == end.x && y == end.y;
-    __atomic_fetch_add(&counts_[size_t(countIndex(x, y) + (occupied ? 1 : 0))], 1u, __ATOMIC_RELAXED);
+    cell(x, y, slot(x, y));
   });
 }
 
-void MapUpdate::applyRow(int row) {
-  const int y = traced_.y0 + row;
-  const int w = map_.grid.width;
-  CellBox& flips = rowFlips_[size_t(row)];
-  for (int x = traced_.x0; x < traced_.x1; ++x) {
-    const unsigned* c = &counts_[size_t(countIndex(x, y))];
-    if (c[0] == 0 && c[1] == 0) continue;
-    float& l = map_.logOdds[size_t(x) + size_t(w) * size_t(y)];
-    const float updated =
-        std::min(std::max(l + float(c[1]) * model_.logOddsOccupied + float(c[0]) * model_.logOddsFree,
-                          model_.logOddsMin),
-                 model_.logOddsMax);
-    if ((l > model_.occupiedThreshold) != (updated > model_.occupiedThreshold))
-      flips.x0 = std::min(flips.x0, x), flips.x1 = std::max(flips.x1, x + 1);
-    l = updated;
+void MapUpdate::countBeam(int beam) {
+  const Beam& end = ends_[size_t(beam)];
+  uint64_t* counts = map_.updateCounts.data();
+  if (concurrent_) {
+    traceBeam(end, [&](int, int, size_t slot) { __atomic_fetch_add(&counts[slot], kFreeCount, __ATOMIC_RELAXED); });
+  } else {
+    traceBeam(end, [&](int, int, size_t slot) { counts[slot] += kFreeCount; });
   }
+  // The end cell of a hit is occupied instead of free (when it is on the grid).
+  if (!end.hit || end.x < traced_.x0 || end.x >= traced_.x1 || end.y < traced_.y0 || end.y >= traced_.y1) return;
+  uint64_t& c = counts[size_t(end.x - traced_.x0) + size_t(traced_.x1 - traced_.x0) * size_t(end.y - traced_.y0)];
+  if (concurrent_)
+    __atomic_fetch_add(&c, kOccupiedCount - kFreeCount, __ATOMIC_RELAXED);
+  else
+    c += kOccupiedCount - kFreeCount;
+}
+
+namespace {
+
+// a = min(a, v) and b = max(b, v), atomically where other threads may change them.
+void lower(int& a, int v, bool atomic) {
+  if (!atomic) {
+    a = std::min(a, v);
+    return;
+  }
+  int seen = __atomic_load_n(&a, __ATOMIC_RELAXED);
+  while (v < seen && !__atomic_compare_exchange_n(&a, &seen, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+  }
+}
+void raise(int& b, int v, bool atomic) {
+  if (!atomic) {
+    b = std::max(b, v);
+    return;
+  }
+  int seen = __atomic_load_n(&b, __ATOMIC_RELAXED);
+  while (v > seen && !__atomic_compare_exchange_n(&b, &seen, v, true, __ATOMIC_RELAXED, __ATOMIC_RELAXED)) {
+  }
+}
+
+}  // namespace
+
+void MapUpdate::applyBeam(int beam) {
+  uint64_t* counts = map_.updateCounts.data();
+  const size_t w = size_t(map_.grid.width);
+  const PfMapModel& m = model_;
+  traceBeam(ends_[size_t(beam)], [&](int x, int y, size_t slot) {
+    uint64_t c;
+    if (concurrent_) {
+      c = __atomic_exchange_n(&counts[slot], uint64_t(0), __ATOMIC_RELAXED);
+    } else {
+      c = counts[slot];
+      counts[slot] = 0;
+    }
+    if (c == 0) return;  // applied already, from another beam through the cell
+    const float occupied = float(unsigned(c >> 32)), free = float(unsigned(c & 0xffffffffu));
+    float& l = map_.logOdds[size_t(x) + w * size_t(y)];
+    const float updated =
+        std::min(std::max(l + occupied * m.logOddsOccupied + free * m.logOddsFree, m.logOddsMin), m.logOddsMax);
+    if ((l > m.occupiedThreshold) != (updated > m.occupiedThreshold)) {
+      Span& row = flips_[size_t(y - traced_.y0)];
+      lower(row.x0, x, concurrent_);
+      raise(row.x1, x + 1, concurrent_);
+    }
+    l = updated;
+  });
 }
 
 void MapUpdate::finishApply() {
   CellBox f{INT_MAX, INT_MAX, INT_MIN, INT_MIN};
-  for (int r = 0; r < tracedRows(); ++r) {
-    const CellBox& row = rowFlips_[size_t(r)];
+  for (size_t r = 0; r < flips_.size(); ++r) {
+    const Span& row = flips_[r];
     if (row.x0 >= row.x1) continue;
-    f = {std::min(f.x0, row.x0), std::min(f.y0, traced_.y0 + r), std::max(f.x1, row.x1),
-         std::max(f.y1, traced_.y0 + r + 1)};
+    const int y = traced_.y0 + int(r);
+    f = {std::min(f.x0, row.x0), std::min(f.y0, y), std::max(f.x1, row.x1), std::max(f.y1, y + 1)};
   }
   if (f.empty()) {
-    flipped_ = score_ = distance_ = {};
+    score_ = distance_ = {};
     return;
   }
-  flipped_ = f;
-  const int reach = scoreReach(model_, map_.grid.resolution);
-  score_ = grown(flipped_, reach, map_.grid);
-  distance_ = grown(score_, reach, map_.grid);
-  if (!likelihood()) return;
-  squared_.resize(size_t(distance_.x1 - distance_.x0) * size_t(distance_.y1 - distance_.y0));
-  scoreOfSquared_.resize(size_t(reach) * size_t(reach) + 1);
+  reach_ = scoreReach(model_, map_.grid.resolution);
+  score_ = grown(f, reach_, map_.grid);
+  distance_ = grown(score_, reach_, map_.grid);
+  // A score row's cells within reach of the flipped cells of the rows within reach.
+  scoreSpans_.assign(size_t(scoreRows()), Span{INT_MAX, INT_MIN});
+  for (int r = 0; r < scoreRows(); ++r) {
+    Span& span = scoreSpans_[size_t(r)];
+    const int y = score_.y0 + r;
+    for (int fy = std::max(y - reach_, f.y0); fy < std::min(y + reach_ + 1, f.y1); ++fy) {
+      const Span& row = flips_[size_t(fy - traced_.y0)];
+      if (row.x0 < row.x1) span = {std::min(span.x0, row.x0 - reach_), std::max(span.x1, row.x1 + reach_)};
+    }
+    span = {std::max(span.x0, score_.x0), std::min(span.x1, score_.x1)};
+  }
+  if (model_.score != PfScoreModel::likelihood) return;
+  emptyScore_ = emptyScore(model_);
+  scoreOfSquared_.resize(size_t(reach_) * size_t(reach_) + 1);
   for (size_t k = 0; k < scoreOfSquared_.size(); ++k)
     scoreOfSquared_[k] = float(likelihoodScore(model_, std::sqrt(double(k)) * double(map_.grid.resolution)));
 }
 
-void MapUpdate::distanceColumn(int column) {
-  const int x = distance_.x0 + column, w = map_.grid.width;
-  const size_t stride = size_t(distance_.x1 - distance_.x0);
-  float* out = &squared_[size_t(column)];
-  const int n = distance_.y1 - distance_.y0;
-  for (int j = 0; j < n; ++j)
-    out[size_t(j) * stride] =
-        map_.logOdds[size_t(x) + size_t(w) * size_t(distance_.y0 + j)] > model_.occupiedThreshold ? 0.0f : kNoOccupied;
-  distanceTransform1d(out, n, stride, out);
-}
-
-void MapUpdate::distanceRow(int row) {
-  const size_t w = size_t(distance_.x1 - distance_.x0);
-  float* line = &squared_[w * size_t(score_.y0 + row - distance_.y0)];
-  distanceTransform1d(line, int(w), 1, line);
-}
-
 void MapUpdate::scoreRow(int row) {
-  const int y = score_.y0 + row, w = map_.grid.width;
-  const float empty = emptyScore(model_);
-  for (int x = score_.x0; x < score_.x1; ++x) {
-    const size_t i = size_t(x) + size_t(w) * size_t(y);
-    if (!likelihood()) {
-      map_.score[i] = map_.logOdds[i] > model_.occupiedThreshold ? model_.gain : 0.0f;
-      continue;
-    }
-    const float d2 = squared_[size_t(x - distance_.x0) + size_t(distance_.x1 - distance_.x0) * size_t(y - distance_.y0)];
-    map_.score[i] = d2 < float(scoreOfSquared_.size()) ? scoreOfSquared_[size_t(d2)] : empty;
+  const Span span = scoreSpans_[size_t(row)];
+  if (span.x0 >= span.x1) return;
+  const int y = score_.y0 + row;
+  const size_t w = size_t(map_.grid.width);
+  const float* logOdds = map_.logOdds.data();
+  const float threshold = model_.occupiedThreshold;
+  float* score = &map_.score[w * size_t(y)];
+  if (model_.score == PfScoreModel::count) {
+    const float gain = model_.gain;
+    for (int x = span.x0; x < span.x1; ++x) score[x] = logOdds[w * size_t(y) + size_t(x)] > threshold ? gain : 0.0f;
+    return;
   }
+  // The columns the span's cells look at, and the rows about this one (within the distance box).
+  const int x0 = std::max(span.x0 - reach_, distance_.x0), x1 = std::min(span.x1 + reach_, distance_.x1);
+  const int y0 = std::max(y - reach_, distance_.y0), y1 = std::min(y + reach_ + 1, distance_.y1);
+  const int columns = x1 - x0, cells = span.x1 - span.x0, offset = span.x0 - x0;
+  // Per thread, reused from row to row and cycle to cycle.
+  thread_local std::vector<float> columnScratch, nearestScratch;
+  columnScratch.resize(size_t(columns));
+  nearestScratch.resize(size_t(cells));
+  // Squared distances are small integers (at most 2 reach^2) or kNoOccupied: exact in float.
+  float* __restrict column = columnScratch.data();
+  float* __restrict nearest = nearestScratch.data();
+  for (int c = 0; c < columns; ++c) column[c] = kNoOccupied;
+  for (int v = y0; v < y1; ++v) {
+    const float* __restrict l = logOdds + w * size_t(v) + size_t(x0);
+    const float d2 = float((v - y) * (v - y));
+    for (int c = 0; c < columns; ++c) column[c] = l[c] > threshold ? std::min(column[c], d2) : column[c];
+  }
+  for (int c = 0; c < cells; ++c) nearest[c] = kNoOccupied;
+  // Span cell c is column c + offset; its neighbour dx columns away, c + offset + dx.
+  for (int dx = -reach_; dx <= reach_; ++dx) {
+    const int first = std::max(0, -(offset + dx)), last = std::min(cells, columns - (offset + dx));
+    const float* __restrict from = column + offset + dx;
+    const float d2 = float(dx * dx);
+    for (int c = first; c < last; ++c) nearest[c] = std::min(nearest[c], d2 + from[c]);
+  }
+  const float tableEnd = float(scoreOfSquared_.size());
+  for (int c = 0; c < cells; ++c)
+    score[span.x0 + c] = nearest[c] < tableEnd ? scoreOfSquared_[size_t(int(nearest[c]))] : emptyScore_;
 }
 
 CellBox updateMap(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model) {
-  return updateMapWith(map, laser, scan, model, [](int n, auto&& f) {
-    for (int i = 0; i < n; ++i) f(i);
-  });
+  return updateMapWith(
+      map, laser, scan, model,
+      [](int n, auto&& f) {
+        for (int i = 0; i < n; ++i) f(i);
+      },
+      false);
 }
 
 }  // namespace slamperf::pfslam

@@ -19,10 +19,14 @@
 //               likelihood field, Thrun, Burgard, Fox, Probabilistic Robotics, 6.4).
 // A cell's score depends only on which cells are occupied, and only cells within maxDistance of a
 // cell whose occupancy flipped can change their score, so the update recomputes the score map over
-// the box of flipped cells grown by that much (the reach; 0 for count), and returns that box.
+// the box of flipped cells grown by that much (the reach; 0 for count), and returns that box. The
+// update's work follows the cells the beams touch, not the box they span: the counts live in a
+// scratch kept with the map (all 0 between updates), and only the counted cells are applied and
+// cleared again.
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -70,6 +74,10 @@ struct HostMap {
   PfGrid grid;
   std::vector<float> logOdds;
   std::vector<float> score;
+  // MapUpdate's counts (a cell of the traced box: free in the low 32 bits, occupied in the high),
+  // kept from update to update so that none clears more than the cells it counted: all 0 between
+  // updates, at least as long as the largest traced box so far.
+  std::vector<uint64_t> updateCounts{};
   mutable HostPin scorePin{};  // last: released before `score` is freed
 };
 
@@ -92,36 +100,33 @@ HostMap makeHostMap(PfGrid grid, const PfMapModel& model);
 // One cycle's update (the top of this file) as passes whose items are independent, so that a
 // backend may spread each pass over threads (updateMapWith); every pass gives the same result in
 // any order:
-//   count    per beam: its cells (Bresenham), counted with atomic increments
-//   apply    per row of the traced box: the log odds of the counted cells, and which flipped
-//            (became occupied or stopped being)
-//   distance per column, then per row of the distance box (likelihood only): the squared
-//            distance to the nearest occupied cell (Felzenszwalb and Huttenlocher's exact
-//            Euclidean distance transform, two 1D passes)
-//   score    per row of the score box: the score map from occupancy or distance
+//   count  per beam: its cells (Bresenham), counted into the map's updateCounts (with atomic
+//          increments where items run concurrently)
+//   apply  per beam: its cells again; the first to find a cell's counts takes them (an exchange
+//          with 0, atomic where concurrent), so each counted cell is applied once whichever beam
+//          gets there first: its log odds, and whether it flipped (became occupied or stopped
+//          being), kept as its row's first and last flipped column (a minimum and a maximum)
+//   score  per row of the score box, over the columns within the reach of a flipped cell of the
+//          rows within reach (only they can change): the score from occupancy or, for likelihood,
+//          from the squared distance (cells^2) to the nearest occupied cell within the reach, the
+//          minimum over the column's cells within reach of the row, then over the row's columns
+//          within reach (exact: an occupied cell within the reach's distance lies in that square)
 // The score box is the box of flipped cells grown by the reach; the distance box that grown by
 // the reach again (a cell of the score box finds any occupied cell within reach inside it).
 class MapUpdate {
  public:
-  MapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model);
+  // concurrent: the passes' items may run at the same time (the counts are then atomic).
+  MapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model, bool concurrent);
 
   int beams() const { return int(ends_.size()); }
   void countBeam(int beam);
-
-  int tracedRows() const { return traced_.y1 - traced_.y0; }
-  void applyRow(int row);  // row of the traced box
+  void applyBeam(int beam);
   // After the apply pass: the box of flipped cells grown by the reach (empty: no score changes).
   void finishApply();
-
-  int distanceColumns() const { return distance_.x1 - distance_.x0; }
-  void distanceColumn(int column);  // column of the distance box
-  int distanceRows() const { return score_.y1 - score_.y0; }
-  void distanceRow(int row);  // row of the score box: its distances along the distance box's row
 
   int scoreRows() const { return score_.y1 - score_.y0; }
   void scoreRow(int row);  // row of the score box
 
-  bool likelihood() const { return model_.score == PfScoreModel::likelihood; }
   const CellBox& scoreBox() const { return score_; }
 
  private:
@@ -129,33 +134,37 @@ class MapUpdate {
     int x, y;  // the end cell (may lie outside the grid)
     bool hit;
   };
-  int countIndex(int x, int y) const { return 2 * ((x - traced_.x0) + (traced_.x1 - traced_.x0) * (y - traced_.y0)); }
+  struct Span {
+    int x0, x1;  // columns [x0, x1); empty when x0 >= x1
+  };
+  // The cells of a beam inside the traced box, in order from the laser, as cell(x, y, slot).
+  template <class Cell>
+  void traceBeam(const Beam& end, Cell&& cell) const;
 
   HostMap& map_;
   PfMapModel model_;
+  bool concurrent_;
   int laserX_, laserY_;
+  int reach_ = 0;
   std::vector<Beam> ends_;
-  CellBox traced_, flipped_, score_, distance_;
-  std::vector<unsigned> counts_;               // per traced cell: free, occupied
-  std::vector<CellBox> rowFlips_;              // per traced row: its flipped cells' columns
-  std::vector<float> squared_;                 // per distance cell: squared distance (cells^2)
-  std::vector<float> scoreOfSquared_;          // the likelihood score of each squared distance up to the reach's
+  CellBox traced_, score_, distance_;
+  std::vector<Span> flips_;            // per traced row: its flipped cells' first and last column
+  std::vector<Span> scoreSpans_;       // per score row: the columns whose score may change
+  std::vector<float> scoreOfSquared_;  // the likelihood score of each squared distance up to the reach's
+  float emptyScore_ = 0;               // and beyond it
 };
 
 // The update with each pass run by forEach(n, f), which calls f(0..n-1) in any order, concurrently
-// if it likes; returns the box of score cells recomputed.
+// if it likes (concurrent false: one after another, which saves the atomics); returns the box of
+// score cells recomputed.
 template <class ForEach>
 CellBox updateMapWith(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model,
-                      ForEach&& forEach) {
-  MapUpdate update(map, laser, scan, model);
+                      ForEach&& forEach, bool concurrent = true) {
+  MapUpdate update(map, laser, scan, model, concurrent);
   forEach(update.beams(), [&](int b) { update.countBeam(b); });
-  forEach(update.tracedRows(), [&](int r) { update.applyRow(r); });
+  forEach(update.beams(), [&](int b) { update.applyBeam(b); });
   update.finishApply();
   if (update.scoreBox().empty()) return {};
-  if (update.likelihood()) {
-    forEach(update.distanceColumns(), [&](int c) { update.distanceColumn(c); });
-    forEach(update.distanceRows(), [&](int r) { update.distanceRow(r); });
-  }
   forEach(update.scoreRows(), [&](int r) { update.scoreRow(r); });
   return update.scoreBox();
 }
