@@ -35,15 +35,24 @@ std::vector<int> usedBeams(int beams, int used) {
 }
 
 void systematicAncestors(const std::vector<double>& weights, double u, std::vector<int>& ancestors) {
-  const size_t n = weights.size();
   double total = 0;
   for (double w : weights) total += w;
+  systematicAncestors(weights, total, u, ancestors);
+}
+
+void systematicAncestors(const std::vector<double>& weights, double total, double u, std::vector<int>& ancestors) {
+  const size_t n = weights.size();
   ancestors.resize(n);
-  double cumulative = weights.empty() ? 0 : weights[0] / total;
+  if (n == 0) return;
+  // Positions (u + i) / N of the normalised weights are (u + i) total / N of the weights as they
+  // are: no division a particle.
+  const double step = total / double(n);
+  const double* w = weights.data();
+  double cumulative = w[0];
   size_t j = 0;
   for (size_t i = 0; i < n; ++i) {
-    const double position = (u + double(i)) / double(n);
-    while (cumulative < position && j + 1 < n) cumulative += weights[++j] / total;
+    const double position = (u + double(i)) * step;
+    while (cumulative < position && j + 1 < n) cumulative += w[++j];
     ancestors[i] = int(j);
   }
 }
@@ -114,18 +123,24 @@ void Pipeline::makeScan(const float* ranges) {
 
 void Pipeline::resample(CycleStatus& status) {
   const size_t n = hostLogWeight_.size();
-  const float top = *std::max_element(hostLogWeight_.begin(), hostLogWeight_.end());
+  const float* logWeight = hostLogWeight_.data();
+  float top = logWeight[0];
+  for (size_t i = 1; i < n; ++i) top = std::max(top, logWeight[i]);
   weights_.resize(n);
+  double* weights = weights_.data();
+  // One pass: the weights relative to the largest, their sum and the sum of their squares; the
+  // effective sample size is sum^2 / squares (normalisation cancels out of it).
   double sum = 0, squares = 0;
   for (size_t i = 0; i < n; ++i) {
-    weights_[i] = std::exp(double(hostLogWeight_[i]) - double(top));
-    sum += weights_[i];
+    const double w = std::exp(double(logWeight[i]) - double(top));
+    weights[i] = w;
+    sum += w;
+    squares += w * w;
   }
-  for (double w : weights_) squares += (w / sum) * (w / sum);
-  status.ess = 1.0 / squares / double(n);
+  status.ess = sum * sum / squares / double(n);
   status.resampled = status.ess < double(params_.resampleThreshold);
   if (status.resampled) {
-    systematicAncestors(weights_, resampleUniform(key_, cycle_), ancestors_);
+    systematicAncestors(weights_, sum, resampleUniform(key_, cycle_), ancestors_);
     kernels_.resample(particles_, logWeight_, &ancestors_, 0.0f);
   } else {
     kernels_.resample(particles_, logWeight_, nullptr, top);

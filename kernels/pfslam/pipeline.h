@@ -50,6 +50,8 @@ std::vector<int> usedBeams(int beams, int used);
 // Systematic resampling: particle i's ancestor is the first j whose cumulative normalised weight
 // reaches (u + i) / N, u in (0, 1). Weights need not be normalised (they are divided by their sum).
 void systematicAncestors(const std::vector<double>& weights, double u, std::vector<int>& ancestors);
+// The same with the weights' sum given (the sum the caller has already taken).
+void systematicAncestors(const std::vector<double>& weights, double total, double u, std::vector<int>& ancestors);
 // The uniform of cycle `cycle`'s resampling (Philox, counter (0, cycle, 0, PF_STREAM_RESAMPLE)).
 double resampleUniform(PhiloxKey key, unsigned cycle);
 // The pose of the estimate's sums (weighted mean, circular mean of yaw).
