@@ -55,4 +55,32 @@ inline void requireSize(const char* set, const char* kernel, std::string_view na
                   sizeText(expected), reason);
 }
 
+// The checks above with a kernel set's name and kernel table bound, so that a set's interface
+// checks a call as `checks.require(condition, kKernel, "...")`; `Table` is the set's kKernels (its
+// entries have a `name`).
+template <class Table>
+class SetChecks {
+ public:
+  constexpr SetChecks(const char* set, const Table& kernels) : set_(set), kernels_(kernels) {}
+  template <class... Args>
+  void require(bool condition, int kernel, fmt::format_string<Args...> message, Args&&... args) const {
+    requireArgument(condition, set_, name(kernel), message, std::forward<Args>(args)...);
+  }
+  template <class T>
+  void requireImage(int kernel, std::string_view what, const DeviceImage<T>& image) const {
+    slamperf::requireImage(set_, name(kernel), what, image);
+  }
+  void requireSameSize(int kernel, std::string_view a, uint2 aSize, std::string_view b, uint2 bSize) const {
+    slamperf::requireSameSize(set_, name(kernel), a, aSize, b, bSize);
+  }
+  void requireSize(int kernel, std::string_view what, uint2 actual, uint2 expected, std::string_view reason) const {
+    slamperf::requireSize(set_, name(kernel), what, actual, expected, reason);
+  }
+
+ private:
+  const char* name(int kernel) const { return kernels_[size_t(kernel)].name; }
+  const char* set_;
+  const Table& kernels_;
+};
+
 }  // namespace slamperf

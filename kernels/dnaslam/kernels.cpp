@@ -17,33 +17,15 @@
 namespace slamperf::dnaslam {
 namespace {
 
-constexpr const char* kSet = "dnaslam";
-
-template <class... Args>
-void require(bool condition, Kernel kernel, fmt::format_string<Args...> message, Args&&... args) {
-  requireArgument(condition, kSet, kKernels[kernel].name, message, std::forward<Args>(args)...);
-}
-
-template <class T>
-void requireImage(Kernel kernel, std::string_view name, const DeviceImage<T>& image) {
-  slamperf::requireImage(kSet, kKernels[kernel].name, name, image);
-}
-
-void requireSameSize(Kernel kernel, std::string_view a, uint2 aSize, std::string_view b, uint2 bSize) {
-  slamperf::requireSameSize(kSet, kKernels[kernel].name, a, aSize, b, bSize);
-}
-
-void requireSize(Kernel kernel, std::string_view name, uint2 actual, uint2 expected, std::string_view reason) {
-  slamperf::requireSize(kSet, kKernels[kernel].name, name, actual, expected, reason);
-}
+const SetChecks<decltype(kKernels)> checks{"dnaslam", kKernels};
 
 // The plane images (math.h): `name` holds the planes of the image `of` of `size`.
 void requireGradient(Kernel kernel, std::string_view name, uint2 actual, std::string_view of, uint2 size) {
-  requireSize(kernel, name, actual, gradientSize(size),
+  checks.requireSize(kernel, name, actual, gradientSize(size),
               fmt::format("{} planes of {} {}", DNA_GRADIENT_PLANES, of, sizeText(size)));
 }
 void requireJacobian(Kernel kernel, std::string_view name, uint2 actual, std::string_view of, uint2 size) {
-  requireSize(kernel, name, actual, jacobianSize(size),
+  checks.requireSize(kernel, name, actual, jacobianSize(size),
               fmt::format("{} planes of {} {}", DNA_JACOBIAN_PLANES, of, sizeText(size)));
 }
 
@@ -51,43 +33,43 @@ void requireJacobian(Kernel kernel, std::string_view name, uint2 actual, std::st
 
 void Kernels::preprocess(DeviceImage<float>& intensity, DeviceImage<float>& depth, const DeviceImage<uint8_t>& rgb,
                          const DeviceImage<uint16_t>& depthMm, float minDepth, float maxDepth) {
-  requireImage(kPreprocess, "intensity", intensity);
-  requireImage(kPreprocess, "depth", depth);
-  requireImage(kPreprocess, "rgb", rgb);
-  requireImage(kPreprocess, "depthMm", depthMm);
+  checks.requireImage(kPreprocess, "intensity", intensity);
+  checks.requireImage(kPreprocess, "depth", depth);
+  checks.requireImage(kPreprocess, "rgb", rgb);
+  checks.requireImage(kPreprocess, "depthMm", depthMm);
   const uint2 size = intensity.size();
-  requireSameSize(kPreprocess, "depth", depth.size(), "intensity", size);
-  requireSameSize(kPreprocess, "depthMm", depthMm.size(), "intensity", size);
-  requireSize(kPreprocess, "rgb", rgb.size(), {3 * size.x, size.y},
+  checks.requireSameSize(kPreprocess, "depth", depth.size(), "intensity", size);
+  checks.requireSameSize(kPreprocess, "depthMm", depthMm.size(), "intensity", size);
+  checks.requireSize(kPreprocess, "rgb", rgb.size(), {3 * size.x, size.y},
               fmt::format("3 bytes a pixel of intensity {}", sizeText(size)));
-  require(std::isfinite(minDepth) && std::isfinite(maxDepth) && minDepth < maxDepth, kPreprocess,
+  checks.require(std::isfinite(minDepth) && std::isfinite(maxDepth) && minDepth < maxDepth, kPreprocess,
           "minDepth {} and maxDepth {} (must be finite, minDepth below maxDepth)", minDepth, maxDepth);
   runPreprocess(intensity, depth, rgb, depthMm, minDepth, maxDepth);
 }
 
 void Kernels::pyramid(DeviceImage<float>& intensityOut, DeviceImage<float>& depthOut,
                       const DeviceImage<float>& intensityIn, const DeviceImage<float>& depthIn) {
-  requireImage(kPyramid, "intensityOut", intensityOut);
-  requireImage(kPyramid, "depthOut", depthOut);
-  requireImage(kPyramid, "intensityIn", intensityIn);
-  requireImage(kPyramid, "depthIn", depthIn);
+  checks.requireImage(kPyramid, "intensityOut", intensityOut);
+  checks.requireImage(kPyramid, "depthOut", depthOut);
+  checks.requireImage(kPyramid, "intensityIn", intensityIn);
+  checks.requireImage(kPyramid, "depthIn", depthIn);
   const uint2 in = intensityIn.size();
-  requireSameSize(kPyramid, "depthIn", depthIn.size(), "intensityIn", in);
-  requireSameSize(kPyramid, "depthOut", depthOut.size(), "intensityOut", intensityOut.size());
+  checks.requireSameSize(kPyramid, "depthIn", depthIn.size(), "intensityIn", in);
+  checks.requireSameSize(kPyramid, "depthOut", depthOut.size(), "intensityOut", intensityOut.size());
   // The 2x2 blocks tile an even size; of an odd one they would leave the last row or column out.
-  require(in.x % 2 == 0 && in.y % 2 == 0, kPyramid, "intensityIn {} has an odd side (a level halves an even size)",
+  checks.require(in.x % 2 == 0 && in.y % 2 == 0, kPyramid, "intensityIn {} has an odd side (a level halves an even size)",
           sizeText(in));
-  requireSize(kPyramid, "intensityOut", intensityOut.size(), {in.x / 2, in.y / 2},
+  checks.requireSize(kPyramid, "intensityOut", intensityOut.size(), {in.x / 2, in.y / 2},
               fmt::format("half of intensityIn {}", sizeText(in)));
   runPyramid(intensityOut, depthOut, intensityIn, depthIn);
 }
 
 void Kernels::gradients(DeviceImage<float>& gradient, const DeviceImage<float>& intensity,
                         const DeviceImage<float>& depth) {
-  requireImage(kGradients, "gradient", gradient);
-  requireImage(kGradients, "intensity", intensity);
-  requireImage(kGradients, "depth", depth);
-  requireSameSize(kGradients, "depth", depth.size(), "intensity", intensity.size());
+  checks.requireImage(kGradients, "gradient", gradient);
+  checks.requireImage(kGradients, "intensity", intensity);
+  checks.requireImage(kGradients, "depth", depth);
+  checks.requireSameSize(kGradients, "depth", depth.size(), "intensity", intensity.size());
   requireGradient(kGradients, "gradient", gradient.size(), "intensity", intensity.size());
   runGradients(gradient, intensity, depth);
 }
@@ -95,48 +77,48 @@ void Kernels::gradients(DeviceImage<float>& gradient, const DeviceImage<float>& 
 void Kernels::residuals(DeviceImage<float4>& residual, DeviceImage<float>& jacobian, const LevelImages& reference,
                         const LevelImages& current, const DnaCamera& camera, const DnaWarp& warp,
                         const DnaUncertainty& uncertainty) {
-  requireImage(kResiduals, "residual", residual);
-  requireImage(kResiduals, "jacobian", jacobian);
+  checks.requireImage(kResiduals, "residual", residual);
+  checks.requireImage(kResiduals, "jacobian", jacobian);
   const uint2 size = residual.size();
   // The bilinear lookup reads a 2x2 block (math.h's dna_residualPixel).
-  require(size.x >= 2 && size.y >= 2, kResiduals, "residual {} has no 2x2 block to look up", sizeText(size));
+  checks.require(size.x >= 2 && size.y >= 2, kResiduals, "residual {} has no 2x2 block to look up", sizeText(size));
   requireJacobian(kResiduals, "jacobian", jacobian.size(), "residual", size);
   auto requireLevel = [&](const LevelImages& level, const std::string& name) {
-    requireImage(kResiduals, name + ".intensity", level.intensity);
-    requireImage(kResiduals, name + ".depth", level.depth);
-    requireImage(kResiduals, name + ".gradient", level.gradient);
-    requireSameSize(kResiduals, name + ".intensity", level.intensity.size(), "residual", size);
-    requireSameSize(kResiduals, name + ".depth", level.depth.size(), "residual", size);
+    checks.requireImage(kResiduals, name + ".intensity", level.intensity);
+    checks.requireImage(kResiduals, name + ".depth", level.depth);
+    checks.requireImage(kResiduals, name + ".gradient", level.gradient);
+    checks.requireSameSize(kResiduals, name + ".intensity", level.intensity.size(), "residual", size);
+    checks.requireSameSize(kResiduals, name + ".depth", level.depth.size(), "residual", size);
     requireGradient(kResiduals, name + ".gradient", level.gradient.size(), "residual", size);
   };
   requireLevel(reference, "reference");
   requireLevel(current, "current");
   // The projection divides by them.
-  require(std::isfinite(camera.fx) && std::isfinite(camera.fy) && camera.fx > 0 && camera.fy > 0, kResiduals,
+  checks.require(std::isfinite(camera.fx) && std::isfinite(camera.fy) && camera.fx > 0 && camera.fy > 0, kResiduals,
           "camera fx {} and fy {} (must be finite and above 0)", camera.fx, camera.fy);
   runResiduals(residual, jacobian, reference, current, camera, warp, uncertainty);
 }
 
 void Kernels::weights(DeviceImage<float>& weight, const DeviceImage<float4>& residual,
                       const DnaWhitening& whitening) {
-  requireImage(kWeights, "weight", weight);
-  requireImage(kWeights, "residual", residual);
-  requireSameSize(kWeights, "weight", weight.size(), "residual", residual.size());
+  checks.requireImage(kWeights, "weight", weight);
+  checks.requireImage(kWeights, "residual", residual);
+  checks.requireSameSize(kWeights, "weight", weight.size(), "residual", residual.size());
   runWeights(weight, residual, whitening);
 }
 
 ScaleSums Kernels::scale(const DeviceImage<float4>& residual, const DnaWhitening& whitening) {
-  requireImage(kScale, "residual", residual);
+  checks.requireImage(kScale, "residual", residual);
   return runScale(residual, whitening);
 }
 
 NormalEquations Kernels::normalEquations(const DeviceImage<float4>& residual, const DeviceImage<float>& jacobian,
                                          const DeviceImage<float>& weight, const DnaWhitening& whitening) {
-  requireImage(kNormalEquations, "residual", residual);
-  requireImage(kNormalEquations, "jacobian", jacobian);
-  requireImage(kNormalEquations, "weight", weight);
+  checks.requireImage(kNormalEquations, "residual", residual);
+  checks.requireImage(kNormalEquations, "jacobian", jacobian);
+  checks.requireImage(kNormalEquations, "weight", weight);
   requireJacobian(kNormalEquations, "jacobian", jacobian.size(), "residual", residual.size());
-  requireSameSize(kNormalEquations, "weight", weight.size(), "residual", residual.size());
+  checks.requireSameSize(kNormalEquations, "weight", weight.size(), "residual", residual.size());
   return runNormalEquations(residual, jacobian, weight, whitening);
 }
 

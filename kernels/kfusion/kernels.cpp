@@ -13,10 +13,7 @@
 namespace slamperf::kfusion {
 namespace {
 
-template <class... Args>
-void require(bool condition, Kernel kernel, fmt::format_string<Args...> message, Args&&... args) {
-  requireArgument(condition, "kfusion", kKernels[kernel].name, message, std::forward<Args>(args)...);
-}
+const SetChecks<decltype(kKernels)> checks{"kfusion", kKernels};
 
 // Whether an output of size `out` whose pixel (x, y) reads input pixel (x step, y step) reads
 // inside an input of size `in`.
@@ -24,46 +21,41 @@ bool readsInside(uint2 out, uint64_t step, uint2 in) {
   return isEmpty(out) || ((out.x - 1) * step < in.x && (out.y - 1) * step < in.y);
 }
 
-// The two images of a pixel-to-pixel kernel have one size.
-void requireSameSize(Kernel kernel, const char* a, uint2 aSize, const char* b, uint2 bSize) {
-  slamperf::requireSameSize("kfusion", kKernels[kernel].name, a, aSize, b, bSize);
-}
-
 }  // namespace
 
 void Kernels::acquire(DeviceImage<uint16_t>& out, const uint16_t* hostDepthMm) { runAcquire(out, hostDepthMm); }
 
 void Kernels::mm2meters(DeviceImage<float>& out, const DeviceImage<uint16_t>& in, int ratio) {
-  require(ratio >= 1, kMm2meters, "ratio {} (must be at least 1)", ratio);
-  require(readsInside(out.size(), uint64_t(ratio), in.size()), kMm2meters,
+  checks.require(ratio >= 1, kMm2meters, "ratio {} (must be at least 1)", ratio);
+  checks.require(readsInside(out.size(), uint64_t(ratio), in.size()), kMm2meters,
           "output {} at ratio {} reads outside the input {}", sizeText(out.size()), ratio, sizeText(in.size()));
   runMm2meters(out, in, ratio);
 }
 
 void Kernels::bilateralFilter(DeviceImage<float>& out, const DeviceImage<float>& in,
                               const std::vector<float>& gaussian, float eDelta, int radius) {
-  require(radius >= 0 && radius <= kMaxBilateralRadius, kBilateralFilter, "radius {} (0 to {})", radius,
+  checks.require(radius >= 0 && radius <= kMaxBilateralRadius, kBilateralFilter, "radius {} (0 to {})", radius,
           kMaxBilateralRadius);
-  require(gaussian.size() == size_t(2 * radius + 1), kBilateralFilter, "{} taps for radius {} (need {})",
+  checks.require(gaussian.size() == size_t(2 * radius + 1), kBilateralFilter, "{} taps for radius {} (need {})",
           gaussian.size(), radius, 2 * radius + 1);
-  requireSameSize(kBilateralFilter, "output", out.size(), "input", in.size());
+  checks.requireSameSize(kBilateralFilter, "output", out.size(), "input", in.size());
   runBilateralFilter(out, in, gaussian, eDelta, radius);
 }
 
 void Kernels::halfSample(DeviceImage<float>& out, const DeviceImage<float>& in, float eDelta, int radius) {
   // The neighbours of (2x, 2y) are clamped, (2x, 2y) itself is not.
-  require(readsInside(out.size(), 2, in.size()), kHalfSample, "output {} is more than half the input {}",
+  checks.require(readsInside(out.size(), 2, in.size()), kHalfSample, "output {} is more than half the input {}",
           sizeText(out.size()), sizeText(in.size()));
   runHalfSample(out, in, eDelta, radius);
 }
 
 void Kernels::depth2vertex(DeviceImage<float3>& vertex, const DeviceImage<float>& depth, const Mat4& invK) {
-  requireSameSize(kDepth2vertex, "output", vertex.size(), "depth image", depth.size());
+  checks.requireSameSize(kDepth2vertex, "output", vertex.size(), "depth image", depth.size());
   runDepth2vertex(vertex, depth, invK);
 }
 
 void Kernels::vertex2normal(DeviceImage<float3>& normal, const DeviceImage<float3>& vertex) {
-  requireSameSize(kVertex2normal, "output", normal.size(), "vertex image", vertex.size());
+  checks.requireSameSize(kVertex2normal, "output", normal.size(), "vertex image", vertex.size());
   runVertex2normal(normal, vertex);
 }
 
@@ -71,15 +63,15 @@ void Kernels::track(DeviceImage<TrackData>& out, const DeviceImage<float3>& inVe
                     const DeviceImage<float3>& inNormal, const DeviceImage<float3>& refVertex,
                     const DeviceImage<float3>& refNormal, const Mat4& Ttrack, const Mat4& view, float distThreshold,
                     float normalThreshold) {
-  requireSameSize(kTrack, "input vertices", inVertex.size(), "output", out.size());
-  requireSameSize(kTrack, "input normals", inNormal.size(), "output", out.size());
+  checks.requireSameSize(kTrack, "input vertices", inVertex.size(), "output", out.size());
+  checks.requireSameSize(kTrack, "input normals", inNormal.size(), "output", out.size());
   // The reference may have any size (a pyramid level tracks against the full-size raycast).
-  requireSameSize(kTrack, "reference normals", refNormal.size(), "reference vertices", refVertex.size());
+  checks.requireSameSize(kTrack, "reference normals", refNormal.size(), "reference vertices", refVertex.size());
   runTrack(out, inVertex, inNormal, refVertex, refNormal, Ttrack, view, distThreshold, normalThreshold);
 }
 
 Reduction Kernels::reduce(const DeviceImage<TrackData>& in, uint2 size) {
-  require(fitsIn(size, in.size()), kReduce, "{} rows of the {} image", sizeText(size), sizeText(in.size()));
+  checks.require(fitsIn(size, in.size()), kReduce, "{} rows of the {} image", sizeText(size), sizeText(in.size()));
   return runReduce(in, size);
 }
 
@@ -93,18 +85,18 @@ void Kernels::integrate(DeviceVolume& volume, const DeviceImage<float>& depth, c
 
 void Kernels::raycast(DeviceImage<float3>& vertex, DeviceImage<float3>& normal, const DeviceVolume& volume,
                       const Mat4& view, const RaycastParams& params) {
-  requireSameSize(kRaycast, "normal image", normal.size(), "vertex image", vertex.size());
+  checks.requireSameSize(kRaycast, "normal image", normal.size(), "vertex image", vertex.size());
   runRaycast(vertex, normal, volume, view, params);
 }
 
 void Kernels::renderDepth(DeviceImage<uchar4>& out, const DeviceImage<float>& depth, float nearPlane,
                           float farPlane) {
-  requireSameSize(kRenderDepth, "output", out.size(), "depth image", depth.size());
+  checks.requireSameSize(kRenderDepth, "output", out.size(), "depth image", depth.size());
   runRenderDepth(out, depth, nearPlane, farPlane);
 }
 
 void Kernels::renderTrack(DeviceImage<uchar4>& out, const DeviceImage<TrackData>& data) {
-  requireSameSize(kRenderTrack, "output", out.size(), "track image", data.size());
+  checks.requireSameSize(kRenderTrack, "output", out.size(), "track image", data.size());
   runRenderTrack(out, data);
 }
 

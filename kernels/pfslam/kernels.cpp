@@ -15,54 +15,44 @@
 namespace slamperf::pfslam {
 namespace {
 
-constexpr const char* kSet = "pfslam";
-
-template <class... Args>
-void require(bool condition, Kernel kernel, fmt::format_string<Args...> message, Args&&... args) {
-  requireArgument(condition, kSet, kKernels[kernel].name, message, std::forward<Args>(args)...);
-}
-
-template <class T>
-void requireImage(Kernel kernel, std::string_view name, const DeviceImage<T>& image) {
-  slamperf::requireImage(kSet, kKernels[kernel].name, name, image);
-}
+const SetChecks<decltype(kKernels)> checks{"pfslam", kKernels};
 
 // A particles buffer: its planes (kernels.h) of size().x particles. Returns the count.
 int requireParticles(Kernel kernel, const DeviceImage<float>& particles) {
-  requireImage(kernel, "particles", particles);
+  checks.requireImage(kernel, "particles", particles);
   const uint2 size = particles.size();
-  slamperf::requireSize(kSet, kKernels[kernel].name, "particles", size, particlesSize(int(size.x)),
+  checks.requireSize(kernel, "particles", size, particlesSize(int(size.x)),
                         fmt::format("3 planes of {} particles", size.x));
   return int(size.x);
 }
 
 // A log-weight buffer of the particles' count.
 void requireLogWeight(Kernel kernel, const DeviceImage<float>& logWeight, int particles) {
-  requireImage(kernel, "logWeight", logWeight);
-  slamperf::requireSize(kSet, kKernels[kernel].name, "logWeight", logWeight.size(), {unsigned(particles), 1u},
+  checks.requireImage(kernel, "logWeight", logWeight);
+  checks.requireSize(kernel, "logWeight", logWeight.size(), {unsigned(particles), 1u},
                         fmt::format("one a particle of {}", particles));
 }
 
 void requireBeamCount(Kernel kernel, const DeviceImage<float2>& beams, int count) {
-  requireImage(kernel, "beams", beams);
-  require(count >= 0 && size_t(count) <= beams.count(), kernel, "count {} is not in [0, {}] (the beams buffer's)",
+  checks.requireImage(kernel, "beams", beams);
+  checks.require(count >= 0 && size_t(count) <= beams.count(), kernel, "count {} is not in [0, {}] (the beams buffer's)",
           count, beams.count());
 }
 
 bool finite(float v) { return std::isfinite(v); }
 
 void requireGrid(Kernel kernel, const PfGrid& g) {
-  require(g.width > 0 && g.height > 0, kernel, "grid {}x{} has no cells", g.width, g.height);
-  require(finite(g.resolution) && g.resolution > 0, kernel, "grid resolution {} (must be finite and above 0)",
+  checks.require(g.width > 0 && g.height > 0, kernel, "grid {}x{} has no cells", g.width, g.height);
+  checks.require(finite(g.resolution) && g.resolution > 0, kernel, "grid resolution {} (must be finite and above 0)",
           g.resolution);
-  require(finite(g.originX) && finite(g.originY) && finite(g.outside), kernel,
+  checks.require(finite(g.originX) && finite(g.originY) && finite(g.outside), kernel,
           "grid origin ({}, {}) and outside score {} (must be finite)", g.originX, g.originY, g.outside);
 }
 
 void requireMap(Kernel kernel, const HostMap& map) {
   requireGrid(kernel, map.grid);
   const size_t cells = size_t(map.grid.width) * size_t(map.grid.height);
-  require(map.logOdds.size() == cells && map.score.size() == cells, kernel,
+  checks.require(map.logOdds.size() == cells && map.score.size() == cells, kernel,
           "map of {} log odds and {} scores for grid {}x{} (must be {} each)", map.logOdds.size(), map.score.size(),
           map.grid.width, map.grid.height, cells);
 }
@@ -71,16 +61,16 @@ void requireMap(Kernel kernel, const HostMap& map) {
 
 void Kernels::motion(DeviceImage<float>& particles, const PfMotion& m, PhiloxKey key, unsigned cycle) {
   requireParticles(kMotion, particles);
-  require(finite(m.dx) && finite(m.dy) && finite(m.dyaw), kMotion, "increment ({}, {}, {}) (must be finite)", m.dx,
+  checks.require(finite(m.dx) && finite(m.dy) && finite(m.dyaw), kMotion, "increment ({}, {}, {}) (must be finite)", m.dx,
           m.dy, m.dyaw);
-  require(finite(m.sigmaXY) && finite(m.sigmaYaw) && m.sigmaXY >= 0 && m.sigmaYaw >= 0, kMotion,
+  checks.require(finite(m.sigmaXY) && finite(m.sigmaYaw) && m.sigmaXY >= 0 && m.sigmaYaw >= 0, kMotion,
           "noise sigmaXY {} and sigmaYaw {} (must be finite and at least 0)", m.sigmaXY, m.sigmaYaw);
   runMotion(particles, m, key, cycle);
 }
 
 void Kernels::upload(DeviceImage<float2>& beams, const float2* host, int count) {
   requireBeamCount(kUpload, beams, count);
-  require(host != nullptr || count == 0, kUpload, "no host beams for count {}", count);
+  checks.require(host != nullptr || count == 0, kUpload, "no host beams for count {}", count);
   runUpload(beams, host, count);
 }
 
@@ -90,15 +80,15 @@ void Kernels::weight(DeviceImage<float>& logWeight, const DeviceImage<float>& pa
   requireLogWeight(kWeight, logWeight, n);
   requireBeamCount(kWeight, beams, count);
   requireGrid(kWeight, grid);
-  require(grid.width == uploadedWidth_ && grid.height == uploadedHeight_, kWeight,
+  checks.require(grid.width == uploadedWidth_ && grid.height == uploadedHeight_, kWeight,
           "grid {}x{} is not the score map uploaded ({}x{}; regionUpload the map first)", grid.width, grid.height,
           uploadedWidth_, uploadedHeight_);
   runWeight(logWeight, particles, beams, count, grid);
 }
 
 void Kernels::download(float* host, const DeviceImage<float>& logWeight) {
-  requireImage(kDownload, "logWeight", logWeight);
-  require(host != nullptr, kDownload, "no host buffer");
+  checks.requireImage(kDownload, "logWeight", logWeight);
+  checks.require(host != nullptr, kDownload, "no host buffer");
   runDownload(host, logWeight);
 }
 
@@ -107,12 +97,12 @@ void Kernels::resample(DeviceImage<float>& particles, DeviceImage<float>& logWei
   const int n = requireParticles(kResample, particles);
   requireLogWeight(kResample, logWeight, n);
   if (ancestors) {
-    require(ancestors->size() == size_t(n), kResample, "{} ancestors for {} particles", ancestors->size(), n);
+    checks.require(ancestors->size() == size_t(n), kResample, "{} ancestors for {} particles", ancestors->size(), n);
     for (size_t i = 0; i < ancestors->size(); ++i)
-      require((*ancestors)[i] >= 0 && (*ancestors)[i] < n, kResample, "ancestor {} of particle {} is not in [0, {})",
+      checks.require((*ancestors)[i] >= 0 && (*ancestors)[i] < n, kResample, "ancestor {} of particle {} is not in [0, {})",
               (*ancestors)[i], i, n);
   } else {
-    require(finite(shift), kResample, "shift {} (must be finite)", shift);
+    checks.require(finite(shift), kResample, "shift {} (must be finite)", shift);
   }
   runResample(particles, logWeight, ancestors, shift);
 }
@@ -125,19 +115,19 @@ EstimateSums Kernels::estimate(const DeviceImage<float>& particles, const Device
 
 CellBox Kernels::mapUpdate(HostMap& map, const PfPose& laser, const PfScan& scan, const PfMapModel& model) {
   requireMap(kMapUpdate, map);
-  require(finite(laser.x) && finite(laser.y) && finite(laser.yaw), kMapUpdate, "laser pose ({}, {}, {}) (must be finite)",
+  checks.require(finite(laser.x) && finite(laser.y) && finite(laser.yaw), kMapUpdate, "laser pose ({}, {}, {}) (must be finite)",
           laser.x, laser.y, laser.yaw);
   for (const std::vector<float2>* beams : {&scan.hits, &scan.misses})
     for (size_t i = 0; i < beams->size(); ++i)
-      require(finite((*beams)[i].x) && finite((*beams)[i].y), kMapUpdate, "{} {} ({}, {}) is not finite",
+      checks.require(finite((*beams)[i].x) && finite((*beams)[i].y), kMapUpdate, "{} {} ({}, {}) is not finite",
               beams == &scan.hits ? "hit" : "miss", i, (*beams)[i].x, (*beams)[i].y);
-  require(finite(model.logOddsOccupied) && finite(model.logOddsFree) && finite(model.occupiedThreshold) &&
+  checks.require(finite(model.logOddsOccupied) && finite(model.logOddsFree) && finite(model.occupiedThreshold) &&
               finite(model.logOddsMin) && finite(model.logOddsMax) && model.logOddsMin <= model.logOddsMax,
           kMapUpdate, "log odds occupied {}, free {}, threshold {}, range [{}, {}] (must be finite, min at most max)",
           model.logOddsOccupied, model.logOddsFree, model.occupiedThreshold, model.logOddsMin, model.logOddsMax);
-  require(finite(model.gain), kMapUpdate, "gain {} (must be finite)", model.gain);
+  checks.require(finite(model.gain), kMapUpdate, "gain {} (must be finite)", model.gain);
   if (model.score == PfScoreModel::likelihood)
-    require(finite(model.sigma) && model.sigma > 0 && finite(model.zHit) && model.zHit >= 0 && finite(model.zRand) &&
+    checks.require(finite(model.sigma) && model.sigma > 0 && finite(model.zHit) && model.zHit >= 0 && finite(model.zRand) &&
                 model.zRand > 0 && finite(model.maxDistance) && model.maxDistance >= 0,
             kMapUpdate,
             "likelihood sigma {}, zHit {}, zRand {}, maxDistance {} (sigma and zRand above 0, zHit and maxDistance "
@@ -153,7 +143,7 @@ CellBox Kernels::runMapUpdate(HostMap& map, const PfPose& laser, const PfScan& s
 void Kernels::regionUpload(const HostMap& map, const CellBox& box) {
   requireMap(kRegionUpload, map);
   const PfGrid& g = map.grid;
-  require(box.empty() || (box.x0 >= 0 && box.y0 >= 0 && box.x1 <= g.width && box.y1 <= g.height), kRegionUpload,
+  checks.require(box.empty() || (box.x0 >= 0 && box.y0 >= 0 && box.x1 <= g.width && box.y1 <= g.height), kRegionUpload,
           "box [{}, {}) x [{}, {}) is not within grid {}x{}", box.x0, box.x1, box.y0, box.y1, g.width, g.height);
   if (g.width != uploadedWidth_ || g.height != uploadedHeight_) {
     runRegionUpload(map, CellBox{0, 0, g.width, g.height});
