@@ -114,6 +114,7 @@ KernelSetDescriptor pfslamSet() {
                            {"hits", ColumnSpec::count},
                            {"changed_cells", ColumnSpec::count}});
   set.params = pfslam::paramSpecs;
+  set.checkParams = pfslam::checkParams;
   set.datasetKind = "laser";
   set.defaultDataset = "synthetic:office";
   set.trajectoryAlignment = TrajectoryAlignment::planar;

@@ -11,6 +11,7 @@
 
 #include "pfslam/kernels.h"
 #include "pfslam/map.h"
+#include "pfslam/params.h"
 #include "registry.h"
 #include "testing/checks_fixture.h"
 #include "testing/pfslam_inputs.h"
@@ -27,6 +28,29 @@ class PfSlamChecksTest : public testkit::ChecksTest<Kernels> {
   std::string kernelSet() const override { return "pfslam"; }
   HostMap map() const { return makeHostMap(kGrid, pfslamtest::defaultModel()); }
 };
+
+// The conditions across parameters, refused before a run starts (the descriptor's checkParams).
+TEST(PfSlamParams, RefuseRangesAndThresholdsNoMapCouldUse) {
+  auto errorOf = [](std::vector<std::pair<std::string, std::string>> settings) {
+    ParamSet params(paramSpecs());
+    for (const auto& [key, value] : settings) params.set(key, value);
+    try {
+      checkParams(params);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(errorOf({}), "");
+  EXPECT_EQ(errorOf({{"range.min", "20"}, {"range.max", "0"}}), "");  // 0: the laser's own maximum
+  EXPECT_EQ(errorOf({{"range.min", "20"}, {"range.max", "5"}}),
+            "parameters 'range.max' = 5 and 'range.min' = 20: range.max (when not 0) must be above range.min, or "
+            "no reading is kept");
+  EXPECT_EQ(errorOf({{"map.occupied_threshold", "6"}}),
+            "parameters 'map.occupied_threshold' = 6, 'map.log_odds_min' = -5 and 'map.log_odds_max' = 5: the "
+            "threshold must lie between the two bounds, or the map's cells could never change between free and "
+            "occupied");
+}
 
 TEST_P(PfSlamChecksTest, MotionTakesParticlePlanesAndFiniteNoise) {
   DeviceImage<float> particles = filled<float>(particlesSize(kN)), flat = filled<float>({kN, 2}), none;

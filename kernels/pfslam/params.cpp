@@ -1,6 +1,10 @@
 #include "pfslam/params.h"
 
+#include <fmt/format.h>
+
 #include <string>
+
+#include "common/error.h"
 
 namespace slamperf::pfslam {
 
@@ -76,6 +80,21 @@ Params fromParams(const ParamSet& p) {
   m.zRand = float(p.real("likelihood.z_rand"));
   m.maxDistance = float(p.real("likelihood.max_distance"));
   return d;
+}
+
+void checkParams(const ParamSet& p) {
+  const double rangeMin = p.real("range.min"), rangeMax = p.real("range.max");
+  if (rangeMax > 0 && !(rangeMax > rangeMin))
+    throw Error(fmt::format("parameters 'range.max' = {} and 'range.min' = {}: range.max (when not 0) must be above "
+                            "range.min, or no reading is kept",
+                            rangeMax, rangeMin));
+  const double low = p.real("map.log_odds_min"), high = p.real("map.log_odds_max"),
+               threshold = p.real("map.occupied_threshold");
+  if (!(low < threshold && threshold < high))
+    throw Error(fmt::format("parameters 'map.occupied_threshold' = {}, 'map.log_odds_min' = {} and "
+                            "'map.log_odds_max' = {}: the threshold must lie between the two bounds, or the map's "
+                            "cells could never change between free and occupied",
+                            threshold, low, high));
 }
 
 }  // namespace slamperf::pfslam

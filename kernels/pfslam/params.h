@@ -32,5 +32,9 @@ struct Params {
 
 std::vector<ParamSpec> paramSpecs();
 Params fromParams(const ParamSet& params);
+// The conditions across parameters (the descriptor's checkParams): range.max, when set, above
+// range.min; map.occupied_threshold between map.log_odds_min and map.log_odds_max, else no cell
+// could ever be occupied (or every one would be). Throws Error naming the parameters.
+void checkParams(const ParamSet& params);
 
 }  // namespace slamperf::pfslam
